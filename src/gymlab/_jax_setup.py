@@ -1,0 +1,30 @@
+"""Process-wide JAX settings for CPU training; call `configure()` before the first `import jax`.
+
+Runs are sharded over host devices (one per core): measured faster than XLA's intra-op threading for
+the small networks of the study (see PERF-NOTES / bench/train.py). Compiled programs are cached on disk
+so a second run of the same experiment does not compile again.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+DEFAULT_CACHE_DIR = Path(os.environ.get("GYMLAB_CACHE_DIR", Path.home() / ".cache" / "gymlab" / "jax"))
+
+
+def configure(host_devices: int | None = None, cache_dir: str | os.PathLike | None = None) -> None:
+    """Expose `host_devices` CPU devices (default: all cores) and enable the persistent compile cache."""
+    if "jax" not in sys.modules:
+        count = host_devices or os.cpu_count() or 1
+        flags = os.environ.get("XLA_FLAGS", "")
+        if "xla_force_host_platform_device_count" not in flags:
+            os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
+    import jax
+
+    cache = Path(cache_dir) if cache_dir is not None else DEFAULT_CACHE_DIR
+    if os.environ.get("GYMLAB_NO_COMPILE_CACHE") != "1":
+        cache.mkdir(parents=True, exist_ok=True)
+        jax.config.update("jax_compilation_cache_dir", str(cache))
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
