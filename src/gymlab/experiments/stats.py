@@ -1,0 +1,293 @@
+"""Statistics of saved results: converged lengths, episodes to solve, and comparisons between experiments.
+
+Pure functions of a records DataFrame (columns run, episode, length, return, cum_steps, loss, value_mean,
+finite; one row per (run, episode)) and an `EnvSpec`. Definitions used throughout:
+
+- A run is *non-finite* if any of its episodes has ``finite == False``. Non-finite runs are removed
+  before any mean, CI, curve or test and reported separately (`split_finite`); they are never averaged.
+- *Converged length* of a run: mean length of its last `window` (100) episodes, or of all of them when
+  the run has fewer.
+- *Episodes to solve* of a run: the number of episodes played, counted from 1, up to and including the
+  LAST episode of the first `window`-episode trailing window whose mean meets the spec's criterion
+  (>= for CartPole, <= for Acrobot). A full window is required, so the smallest possible value is
+  `window`. A run that never meets it is unsolved: NaN here, and +inf (worse than any solved run, tied
+  with other unsolved runs) in quantiles and rank tests.
+- Standard deviations over runs are sample standard deviations (ddof=1).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol
+
+import numpy as np
+import pandas as pd
+import scipy.stats
+
+from gymlab.envs.specs import EnvSpec, get_spec
+
+WINDOW = 100
+CONFIDENCE = 0.95
+BOOTSTRAP_RESAMPLES = 9999
+BOOTSTRAP_SEED = 0
+RECORD_COLUMNS = ("run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite")
+
+
+class ResultsLike(Protocol):
+    """What `summarize` needs: `gymlab.experiments.results.Results` or anything shaped like it."""
+
+    config: dict
+    metadata: dict
+    records: pd.DataFrame
+
+
+def _sorted(records: pd.DataFrame) -> pd.DataFrame:
+    """Records ordered by run, then episode."""
+    return records.sort_values(["run", "episode"], kind="stable")
+
+
+def nonfinite_runs(records: pd.DataFrame) -> list[int]:
+    """Runs with finite == False in any episode, ascending."""
+    bad = records.loc[~records["finite"].astype(bool), "run"].unique()
+    return sorted(int(r) for r in bad)
+
+
+def split_finite(records: pd.DataFrame) -> tuple[pd.DataFrame, list[int]]:
+    """(records of the runs that stayed finite throughout, ids of the runs excluded)."""
+    excluded = nonfinite_runs(records)
+    return records[~records["run"].isin(excluded)], excluded
+
+
+def converged_lengths(records: pd.DataFrame, window: int = WINDOW) -> pd.Series:
+    """Mean length of the last `window` episodes of each run (all of them if fewer), indexed by run."""
+    tails = _sorted(records).groupby("run", sort=True)["length"].apply(lambda s: s.tail(window).mean())
+    return tails.astype(float).rename("converged_length")
+
+
+def trailing_means(lengths: np.ndarray, window: int = WINDOW) -> np.ndarray:
+    """Means of each full `window` of `lengths`; element i covers episodes i .. i+window-1 (0-based)."""
+    lengths = np.asarray(lengths, dtype=float)
+    if len(lengths) < window:
+        return np.empty(0)
+    csum = np.concatenate([[0.0], np.cumsum(lengths)])
+    return (csum[window:] - csum[:-window]) / window
+
+
+def first_solved_episode(lengths: np.ndarray, spec: EnvSpec, window: int = WINDOW) -> float:
+    """Episodes played (1-based, window's last episode included) when the trailing mean first meets
+    the criterion; NaN if it never does."""
+    means = trailing_means(lengths, window)
+    hits = np.flatnonzero(means >= spec.solved_length if spec.length_goal == "max" else means <= spec.solved_length)
+    return float(hits[0] + window) if hits.size else math.nan
+
+
+def episodes_to_solve(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW) -> pd.Series:
+    """`first_solved_episode` of each run (NaN: never solved), indexed by run."""
+    per_run = _sorted(records).groupby("run", sort=True)["length"]
+    return per_run.apply(lambda s: first_solved_episode(s.to_numpy(), spec, window)).astype(float).rename(
+        "episodes_to_solve"
+    )
+
+
+def bootstrap_ci(
+    values: np.ndarray,
+    confidence: float = CONFIDENCE,
+    n_resamples: int = BOOTSTRAP_RESAMPLES,
+    seed: int = BOOTSTRAP_SEED,
+) -> tuple[float, float]:
+    """Bootstrap CI of the mean (scipy BCa, fixed seed: deterministic); (v, v) if all equal, NaN if n < 2."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return math.nan, math.nan
+    if np.ptp(values) == 0:
+        return float(values[0]), float(values[0])
+    res = scipy.stats.bootstrap(
+        (values,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="BCa",
+        rng=np.random.default_rng(seed),
+    )
+    low, high = res.confidence_interval
+    if not (np.isfinite(low) and np.isfinite(high)):  # BCa can degenerate on few distinct values
+        res = scipy.stats.bootstrap(
+            (values,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="percentile",
+            rng=np.random.default_rng(seed),
+        )
+        low, high = res.confidence_interval
+    return float(low), float(high)
+
+
+def quantile_inf(values: np.ndarray, q: float) -> float:
+    """Linear-interpolated quantile (numpy's default) that allows +inf values without producing NaN."""
+    v = np.sort(np.asarray(values, dtype=float))
+    if v.size == 0:
+        return math.nan
+    h = (v.size - 1) * q
+    lo, hi = math.floor(h), math.ceil(h)
+    if lo == hi or v[lo] == v[hi]:
+        return float(v[lo])
+    if math.isinf(v[hi]):
+        return math.inf
+    return float(v[lo] + (h - lo) * (v[hi] - v[lo]))
+
+
+def solve_summary(ets: pd.Series | np.ndarray) -> dict[str, float]:
+    """Median and quartiles of episodes to solve (unsolved = +inf), and how many runs solved."""
+    values = np.asarray(ets, dtype=float)
+    ranked = np.where(np.isnan(values), math.inf, values)
+    solved = values[~np.isnan(values)]
+    q25, median, q75 = (quantile_inf(ranked, q) for q in (0.25, 0.5, 0.75))
+    return {
+        "n_runs": int(values.size),
+        "n_solved": int(solved.size),
+        "fraction_solved": float(solved.size / values.size) if values.size else math.nan,
+        "median": median,
+        "q25": q25,
+        "q75": q75,
+        "iqr": q75 - q25 if not (math.isinf(q75) and math.isinf(q25)) else math.nan,
+        "median_solved_only": float(np.median(solved)) if solved.size else math.nan,
+    }
+
+
+def mean_std_ci(values: np.ndarray, confidence: float = CONFIDENCE, seed: int = BOOTSTRAP_SEED) -> dict[str, float]:
+    """Mean, sample std and bootstrap CI of the mean of `values`."""
+    values = np.asarray(values, dtype=float)
+    low, high = bootstrap_ci(values, confidence, seed=seed)
+    return {
+        "n": int(values.size),
+        "mean": float(values.mean()) if values.size else math.nan,
+        "std": float(values.std(ddof=1)) if values.size > 1 else math.nan,
+        "ci_low": low,
+        "ci_high": high,
+        "confidence": confidence,
+    }
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, higher_is_better: bool = True) -> float:
+    """P(X better than Y) + P(X = Y)/2 over all pairs: Mann-Whitney U of x over (n*m), as in rliable."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if x.size == 0 or y.size == 0:
+        return math.nan
+    if not higher_is_better:
+        x, y = -x, -y
+    u = scipy.stats.mannwhitneyu(x, y, alternative="two-sided").statistic
+    return float(u / (x.size * y.size))
+
+
+def compare_episodes_to_solve(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
+    """Mann-Whitney U test that `a` needs fewer episodes to solve than `b` (unsolved NaN -> +inf, last)."""
+    a = np.where(np.isnan(np.asarray(a, dtype=float)), math.inf, a)
+    b = np.where(np.isnan(np.asarray(b, dtype=float)), math.inf, b)
+    if a.size == 0 or b.size == 0:
+        return {"u": math.nan, "p_less": math.nan, "p_two_sided": math.nan, "prob_fewer": math.nan}
+    if np.all(np.concatenate([a, b]) == a[0]):  # all tied (e.g. nobody solved): no evidence either way
+        return {"u": a.size * b.size / 2, "p_less": 1.0, "p_two_sided": 1.0, "prob_fewer": 0.5}
+    less = scipy.stats.mannwhitneyu(a, b, alternative="less")
+    two = scipy.stats.mannwhitneyu(a, b, alternative="two-sided")
+    return {
+        "u": float(less.statistic),
+        "p_less": float(less.pvalue),
+        "p_two_sided": float(two.pvalue),
+        "prob_fewer": probability_of_improvement(a, b, higher_is_better=False),
+    }
+
+
+def per_episode_length(records: pd.DataFrame, band: str = "std", confidence: float = CONFIDENCE) -> pd.DataFrame:
+    """Mean length over runs at each episode with a band: "std" (±1 sd), "se" (±1 s.e.) or "ci"
+    (Student-t CI of the mean). Columns: episode, mean, lower, upper, n."""
+    if band not in ("std", "se", "ci"):
+        raise ValueError(f"band must be 'std', 'se' or 'ci', not {band!r}")
+    g = records.groupby("episode", sort=True)["length"]
+    out = pd.DataFrame({"mean": g.mean(), "sd": g.std(ddof=1), "n": g.count()})
+    half = out["sd"]
+    if band in ("se", "ci"):
+        half = out["sd"] / np.sqrt(out["n"])
+    if band == "ci":
+        half = half * scipy.stats.t.ppf(0.5 + confidence / 2, np.maximum(out["n"] - 1, 1))
+    out["lower"], out["upper"] = out["mean"] - half, out["mean"] + half
+    return out.reset_index()[["episode", "mean", "lower", "upper", "n"]]
+
+
+def mean_cum_steps(records: pd.DataFrame) -> pd.DataFrame:
+    """Mean over runs of the cumulative environment steps at each episode. Columns: episode, cum_steps."""
+    g = records.groupby("episode", sort=True)["cum_steps"].mean()
+    return g.reset_index()
+
+
+def higher_is_better(spec: EnvSpec) -> bool:
+    """Whether a longer converged episode is better on this environment."""
+    return spec.length_goal == "max"
+
+
+def run_table(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW) -> pd.DataFrame:
+    """One row per run (finite or not): episodes, finite, converged_length, episodes_to_solve."""
+    g = records.groupby("run", sort=True)
+    return pd.DataFrame({
+        "episodes": g["episode"].count(),
+        "finite": g["finite"].apply(lambda s: bool(s.astype(bool).all())),
+        "converged_length": converged_lengths(records, window),
+        "episodes_to_solve": episodes_to_solve(records, spec, window),
+    })
+
+
+def _jsonable(value: Any) -> Any:
+    """Plain Python types for JSON; NaN and inf become None."""
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, np.ndarray, pd.Series)):
+        return [_jsonable(v) for v in list(value)]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def summarize(results: ResultsLike, window: int = WINDOW, confidence: float = CONFIDENCE) -> dict:
+    """Headline numbers of one experiment, JSON-serialisable (NaN/inf as null)."""
+    env_id = results.config["env"]
+    spec = get_spec(env_id)
+    records = results.records
+    finite, excluded = split_finite(records)
+    table = run_table(finite, spec, window)
+    converged = mean_std_ci(table["converged_length"].to_numpy(), confidence)
+    solve = solve_summary(table["episodes_to_solve"].to_numpy())
+    return _jsonable({
+        "algo": results.config.get("algo"),
+        "env": env_id,
+        "window": window,
+        "runs": int(records["run"].nunique()),
+        "runs_finite": int(finite["run"].nunique()),
+        "runs_nonfinite": excluded,
+        "episodes": int(records["episode"].nunique()),
+        "solved_length": spec.solved_length,
+        "length_goal": spec.length_goal,
+        "converged": converged,
+        "converged_mean_solved": bool(spec.is_solved(converged["mean"])) if converged["n"] else False,
+        "solve": solve,
+        "per_run": {
+            "run": table.index.to_numpy(),
+            "converged_length": table["converged_length"].to_numpy(),
+            "episodes_to_solve": table["episodes_to_solve"].to_numpy(),
+        },
+    })
+
+
+def compare(a: ResultsLike, b: ResultsLike, window: int = WINDOW) -> dict:
+    """Two experiments on one env: P(a's converged length better than b's) and the episodes-to-solve
+    test that a solves in fewer episodes than b. Finite runs only. JSON-serialisable."""
+    env_a, env_b = a.config["env"], b.config["env"]
+    if env_a != env_b:
+        raise ValueError(f"cannot compare experiments on different environments: {env_a} vs {env_b}")
+    spec = get_spec(env_a)
+    ta = run_table(split_finite(a.records)[0], spec, window)
+    tb = run_table(split_finite(b.records)[0], spec, window)
+    return _jsonable({
+        "env": env_a,
+        "prob_improvement_converged": probability_of_improvement(
+            ta["converged_length"].to_numpy(), tb["converged_length"].to_numpy(), higher_is_better(spec)
+        ),
+        "episodes_to_solve": compare_episodes_to_solve(
+            ta["episodes_to_solve"].to_numpy(), tb["episodes_to_solve"].to_numpy()
+        ),
+    })
