@@ -1,0 +1,77 @@
+"""CartPole as a pure JAX environment; `CartPole-v0` and `CartPole-v1` differ only in `EnvParams`."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+from flax import struct
+
+from gymlab.envs import dynamics
+from gymlab.envs.core import Environment, float_dtype, time_limit
+
+
+@struct.dataclass
+class EnvParams:
+    """Physical constants (Gymnasium's defaults) and the time limit of CartPole."""
+
+    gravity: float = 9.8
+    masscart: float = 1.0
+    masspole: float = 0.1
+    length: float = 0.5  # half the pole's length
+    force_mag: float = 10.0
+    tau: float = 0.02  # seconds per step
+    theta_threshold_radians: float = 12 * 2 * math.pi / 360
+    x_threshold: float = 2.4
+    max_steps_in_episode: int = 200
+    kinematics_integrator: str = struct.field(pytree_node=False, default="euler")  # or "semi-implicit"
+    reset_bound: float = 0.05  # initial state ~ U(-reset_bound, reset_bound)^4
+
+
+@struct.dataclass
+class EnvState:
+    """Cart position and velocity, pole angle and angular velocity, steps taken in the episode."""
+
+    x: jax.Array
+    x_dot: jax.Array
+    theta: jax.Array
+    theta_dot: jax.Array
+    time: jax.Array
+
+
+def observation(state: EnvState) -> jax.Array:
+    """float32 [x, x_dot, theta, theta_dot]."""
+    return jnp.stack([state.x, state.x_dot, state.theta, state.theta_dot]).astype(jnp.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class CartPole(Environment):
+    """Push a cart left or right to keep its pole upright; +1 per step, the last one included."""
+
+    @property
+    def num_actions(self) -> int:
+        return 2
+
+    @property
+    def observation_shape(self) -> tuple[int, ...]:
+        return (4,)
+
+    def default_params(self) -> EnvParams:
+        return EnvParams()
+
+    def _reset(self, key, params):
+        b = params.reset_bound
+        x, x_dot, theta, theta_dot = jax.random.uniform(key, (4,), float_dtype(), -b, b)
+        state = EnvState(x, x_dot, theta, theta_dot, jnp.zeros((), jnp.int32))
+        return observation(state), state
+
+    def _step(self, key, state, action, params):
+        components = (state.x, state.x_dot, state.theta, state.theta_dot)
+        x, x_dot, theta, theta_dot = dynamics.cartpole_step(components, action, params, jnp)
+        state = EnvState(x, x_dot, theta, theta_dot, state.time + 1)
+        terminated = dynamics.cartpole_terminated((x, x_dot, theta, theta_dot), params)
+        truncated = time_limit(state.time, terminated, params)
+        reward = jnp.ones((), jnp.float32)
+        return observation(state), state, reward, terminated, truncated
