@@ -1,0 +1,89 @@
+"""What both trainers share: the environment, the jitted entry points, make_train, the optimizers."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import optax
+
+
+def make_optimizer(
+    name: str, lr: float, *, amsgrad: bool = False, weight_decay: float = 0.0, clip: str = "none",
+    clip_max: float = 0.0,
+) -> optax.GradientTransformation:
+    """An optax optimizer: "adam", "adamw" (PyTorch's decoupled weight decay) or "sgd", with
+    optional per-element value clipping ("value", PyTorch clip_grad_value_) or global-norm clipping."""
+    steps = []
+    if clip == "value":
+        steps.append(optax.clip(clip_max))
+    elif clip == "norm":
+        steps.append(optax.clip_by_global_norm(clip_max))
+    if name == "sgd":
+        steps.append(optax.identity())
+    else:
+        steps.append(optax.scale_by_amsgrad() if amsgrad else optax.scale_by_adam())
+        if name == "adamw":
+            steps.append(optax.add_decayed_weights(weight_decay))
+    steps.append(optax.scale(-lr))
+    return optax.chain(*steps)
+
+
+class Trainer:
+    """One run of one algorithm on one environment; subclasses supply `_init`, `_run`, `_greedy`.
+
+    `batch_mode` tells `batch.BatchedTrainer` how runs share a device: "vmap" or "map" (lax.map),
+    chosen by measurement in bench/train.py.
+    """
+
+    batch_mode: str = "vmap"
+    record_keys: tuple[str, ...] = ()
+
+    def __init__(self, config: Any, env_id: str):
+        from gymlab import envs
+
+        self.config = config
+        self.env_id = env_id
+        self.env, self.env_params = envs.make(env_id)
+        self.obs_dim = int(self.env.observation_shape[0])
+        self.num_actions = int(self.env.num_actions)
+        self.init = jax.jit(self._init)
+        self.run_episodes = jax.jit(self._run, static_argnums=1)
+        self.greedy_action = jax.jit(self._greedy)
+
+    def _init(self, key: jax.Array) -> dict:
+        raise NotImplementedError
+
+    def _run(self, carry: dict, n: int) -> tuple[dict, dict]:
+        raise NotImplementedError
+
+    def _greedy(self, params: dict, obs: jax.Array) -> jax.Array:
+        raise NotImplementedError
+
+    def policy_params(self, carry: dict) -> dict:
+        raise NotImplementedError
+
+    def make_train(self, num_episodes: int):
+        """train(key) -> (final policy params, records of `num_episodes` episodes), jitted."""
+
+        def train(key):
+            carry, records = self._run(self._init(key), num_episodes)
+            return self.policy_params(carry), records
+
+        return jax.jit(train)
+
+
+def algorithm_module(config_cls, trainer_cls):
+    """The module-level make_trainer / make_train functions of an algorithm."""
+
+    def make_trainer(config, env_id: str) -> Trainer:
+        if not isinstance(config, config_cls):
+            raise TypeError(f"expected {config_cls.__qualname__}, got {type(config).__qualname__}")
+        return trainer_cls(config, env_id)
+
+    def make_train(config, env_id: str, num_episodes: int):
+        return make_trainer(config, env_id).make_train(num_episodes)
+
+    make_trainer.__doc__ = f"A {trainer_cls.__name__} for `config` on environment `env_id`."
+    make_train.__doc__ = "train(key) -> (params, records) over `num_episodes` episodes, jitted."
+    return make_trainer, make_train

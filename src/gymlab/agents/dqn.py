@@ -1,0 +1,212 @@
+"""DQN with experience replay (Mnih et al. 2015, as in the PyTorch DQN tutorial the study follows).
+
+`run_episodes(carry, n)` is one `lax.while_loop` whose body is one environment step and (once the
+memory holds `max(batch_size, learning_starts)` transitions) one gradient step on a sampled
+mini-batch plus the target update; it stops when n more episodes have finished, each recorded into a
+length-n buffer. The environment auto-resets, so episodes continue across calls without seams.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+from gymlab.agents import base, common, losses, networks, replay
+from gymlab.agents.common import hp
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """Hyperparameters of DQN; defaults are the study's CartPole-v0 values (PyTorch tutorial elsewhere)."""
+
+    gamma: float = hp(1.0, "discount factor gamma in [0, 1] (the study uses 1)")
+    lr: float = hp(1e-4, "learning rate of the Q-network optimizer")
+    hidden: tuple[int, ...] = hp((64, 64), "hidden layer widths of the Q-network")
+    batch_size: int = hp(128, "transitions per sampled mini-batch; one gradient step per env step")
+    memory_size: int = hp(10_000, "capacity of the circular replay memory")
+    learning_starts: int = hp(0, "no updates before the memory holds max(batch_size, this) transitions")
+    tau: float = hp(0.005, "soft target update rate in (0, 1]: theta' <- tau theta + (1 - tau) theta'")
+    target_update_every: int = hp(1, "env steps between target updates (1 with tau < 1: soft; N with tau 1: hard)")
+    eps_start: float = hp(0.9, "initial exploration rate epsilon")
+    eps_end: float = hp(0.05, "final exploration rate")
+    eps_schedule: str = hp("exponential", "exponential: eps_start * eps_decay^step floored at eps_end; or linear")
+    eps_decay: float = hp(0.999, "per-env-step factor of the exponential schedule, in (0, 1]")
+    eps_linear_steps: int = hp(10_000, "env steps of the linear schedule from eps_start to eps_end")
+    loss: str = hp("huber", "TD loss: huber (PyTorch SmoothL1Loss, beta 1) or mse")
+    optimizer: str = hp("adamw", "optimizer: adamw (PyTorch AdamW), adam or sgd")
+    amsgrad: bool = hp(True, "AMSGrad variant of adam/adamw, as the tutorial")
+    weight_decay: float = hp(0.01, "adamw decoupled weight decay (PyTorch's default 0.01)")
+    grad_clip: str = hp("value", "gradient clipping: value (per element, the tutorial's), norm (global) or none")
+    grad_clip_max: float = hp(100.0, "bound of the gradient clipping")
+    bootstrap_on_truncation: bool = hp(
+        True, "bootstrap from Q(s') at time-limit truncation (only true termination stops it); False: stop at both"
+    )
+
+    def __post_init__(self):
+        common.check_unit("gamma", self.gamma)
+        common.check_positive("lr", self.lr)
+        common.check_hidden("hidden", self.hidden)
+        common.check_positive("batch_size", self.batch_size)
+        common.check_positive("memory_size", self.memory_size)
+        common.require(
+            self.batch_size <= self.memory_size,
+            f"batch_size must be <= memory_size ({self.memory_size}), got {self.batch_size}",
+        )
+        common.require(self.learning_starts >= 0, f"learning_starts must be >= 0, got {self.learning_starts}")
+        common.require(0.0 < self.tau <= 1.0, f"tau must be in (0, 1], got {self.tau!r}")
+        common.check_positive("target_update_every", self.target_update_every)
+        common.check_unit("eps_start", self.eps_start)
+        common.check_unit("eps_end", self.eps_end)
+        common.check_choice("eps_schedule", self.eps_schedule, ("exponential", "linear"))
+        common.require(0.0 < self.eps_decay <= 1.0, f"eps_decay must be in (0, 1], got {self.eps_decay!r}")
+        common.check_positive("eps_linear_steps", self.eps_linear_steps)
+        common.check_choice("loss", self.loss, ("huber", "mse"))
+        common.check_choice("optimizer", self.optimizer, ("adamw", "adam", "sgd"))
+        common.require(self.weight_decay >= 0, f"weight_decay must be >= 0, got {self.weight_decay!r}")
+        common.check_choice("grad_clip", self.grad_clip, ("value", "norm", "none"))
+        common.check_positive("grad_clip_max", self.grad_clip_max)
+
+    def epsilon(self, step):
+        """Exploration rate after `step` environment steps."""
+        return replay.epsilon_at(
+            step, self.eps_start, self.eps_end, self.eps_decay, self.eps_schedule, self.eps_linear_steps
+        )
+
+
+def update_flops(config: Config, obs_dim: int, num_actions: int) -> int:
+    """Matmul FLOPs of one DQN update: forward of the online and target nets on the batch, and the
+    backward pass of the online net (weight grads of every layer, input grads of all but the first)."""
+    sizes = (obs_dim, *config.hidden, num_actions)
+    fwd = networks.mlp_matmul_flops(sizes, config.batch_size)
+    first = networks.mlp_matmul_flops(sizes[:2], config.batch_size)
+    return fwd + fwd + fwd + (fwd - first)
+
+
+class DQNTrainer(base.Trainer):
+    """One run of DQN; `run_episodes` is a while_loop of (env step + update) until n episodes end."""
+
+    batch_mode = "map"
+    record_keys = (*common.RECORD_DTYPES, "epsilon")
+
+    def __init__(self, config: Config, env_id: str):
+        super().__init__(config, env_id)
+        c = config
+        self.sizes = (self.obs_dim, *c.hidden, self.num_actions)
+        self.learn_from = max(c.batch_size, c.learning_starts)
+        self.optimizer = base.make_optimizer(
+            c.optimizer, c.lr, amsgrad=c.amsgrad, weight_decay=c.weight_decay, clip=c.grad_clip,
+            clip_max=c.grad_clip_max,
+        )
+
+    def _init(self, key):
+        key, k_net, k_env = jax.random.split(key, 3)
+        online = networks.mlp_init(k_net, self.sizes)
+        obs, env_state = self.env.reset(k_env, self.env_params)
+        zero_f, zero_i = jnp.zeros((), jnp.float32), jnp.zeros((), jnp.int32)
+        return {
+            "online": online,
+            "target": jax.tree.map(jnp.copy, online),
+            "opt_state": self.optimizer.init(online),
+            "memory": replay.memory_init(self.config.memory_size, (self.obs_dim,)),
+            "env_state": env_state,
+            "obs": obs.astype(jnp.float32),
+            "key": key,
+            "cum_steps": zero_i,
+            "finite": jnp.array(True),
+            # running sums of the episode in progress
+            "ep": {"length": zero_i, "return": zero_f, "loss_sum": zero_f, "loss_count": zero_i, "q_sum": zero_f},
+        }
+
+    def td_loss(self, online, target, batch):
+        """Mean TD loss of a mini-batch and the mean Q(s, a) of it."""
+        c = self.config
+        q = networks.mlp_apply(online, batch["obs"])
+        q_sa = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
+        q_next = jnp.max(networks.mlp_apply(target, batch["next_obs"]), axis=1)
+        y = losses.td_target(
+            batch["reward"], q_next, batch["terminated"], batch["truncated"], c.gamma, c.bootstrap_on_truncation
+        )
+        err = q_sa - lax.stop_gradient(y)
+        per = losses.huber(err) if c.loss == "huber" else 0.5 * err**2
+        return jnp.mean(per)
+
+    def learn(self, carry, key):
+        """One gradient step on a sampled batch, then the target update; returns (carry, loss)."""
+        batch = replay.memory_sample(carry["memory"], key, self.config.batch_size)
+        loss, grads = jax.value_and_grad(self.td_loss)(carry["online"], carry["target"], batch)
+        updates, opt_state = self.optimizer.update(grads, carry["opt_state"], carry["online"])
+        online = jax.tree.map(jnp.add, carry["online"], updates)
+        due = carry["cum_steps"] % self.config.target_update_every == 0
+        soft = losses.soft_update(carry["target"], online, self.config.tau)
+        target = jax.tree.map(lambda s, t: jnp.where(due, s, t), soft, carry["target"])
+        return dict(carry, online=online, target=target, opt_state=opt_state), loss
+
+    def env_step(self, carry, key):
+        """Act epsilon-greedily, step the env, store the transition; returns (carry, step outputs)."""
+        k_explore, k_random, k_env = jax.random.split(key, 3)
+        eps = self.config.epsilon(carry["cum_steps"])
+        q = networks.mlp_apply(carry["online"], carry["obs"])
+        random_action = jax.random.randint(k_random, (), 0, self.num_actions)
+        explore = jax.random.uniform(k_explore) < eps
+        action = jnp.where(explore, random_action, jnp.argmax(q)).astype(jnp.int32)
+        obs, env_state, reward, terminated, truncated, info = self.env.step(
+            k_env, carry["env_state"], action, self.env_params
+        )
+        transition = {
+            "obs": carry["obs"], "action": action, "reward": reward, "next_obs": info["final_obs"],
+            "terminated": terminated, "truncated": truncated,
+        }
+        memory = replay.memory_add(carry["memory"], transition)
+        carry = dict(carry, memory=memory, env_state=env_state, obs=obs.astype(jnp.float32),
+                     cum_steps=carry["cum_steps"] + 1)
+        return carry, (reward, jnp.logical_or(terminated, truncated), q[action])
+
+    def _run(self, carry, n):
+        c = self.config
+
+        def body(state):
+            carry, records, done_count = state
+            key, k_step, k_learn = jax.random.split(carry["key"], 3)
+            carry, (reward, done, q_sa) = self.env_step(dict(carry, key=key), k_step)
+            learning = carry["memory"]["size"] >= self.learn_from
+            carry, loss = lax.cond(
+                learning, self.learn, lambda cr, _: (cr, jnp.zeros((), jnp.float32)), carry, k_learn
+            )
+            finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
+            ep = carry["ep"]
+            ep = {
+                "length": ep["length"] + 1,
+                "return": ep["return"] + reward,
+                "loss_sum": ep["loss_sum"] + loss,
+                "loss_count": ep["loss_count"] + learning.astype(jnp.int32),
+                "q_sum": ep["q_sum"] + q_sa,
+            }
+            row = {
+                "length": ep["length"],
+                "return": ep["return"],
+                "cum_steps": carry["cum_steps"],
+                "loss": common.safe_mean(ep["loss_sum"], ep["loss_count"]),
+                "value_mean": ep["q_sum"] / ep["length"],
+                "finite": finite,
+                "epsilon": c.epsilon(carry["cum_steps"]),
+            }
+            records = common.write_record(records, done_count, row, done)
+            ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
+            return dict(carry, ep=ep, finite=finite), records, done_count + done.astype(jnp.int32)
+
+        records = common.empty_records(n, extra=("epsilon",))
+        state = (carry, records, jnp.zeros((), jnp.int32))
+        carry, records, _ = lax.while_loop(lambda s: s[2] < n, body, state)
+        return carry, records
+
+    def _greedy(self, params, obs):
+        return jnp.argmax(networks.mlp_apply(params["q"], obs), axis=-1)
+
+    def policy_params(self, carry):
+        return {"q": carry["online"]}
+
+
+make_trainer, make_train = base.algorithm_module(Config, DQNTrainer)

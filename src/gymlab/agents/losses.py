@@ -1,0 +1,57 @@
+"""The learning rules as pure functions: returns, REINFORCE losses, TD targets, soft target update."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+
+def discounted_returns(rewards: jax.Array, mask: jax.Array, gamma: float) -> jax.Array:
+    """G_t = sum_{k>t} gamma^(k-t-1) R_k over the valid steps (`mask`); 0 on padding steps."""
+    rewards = jnp.where(mask, rewards, 0.0)
+
+    def back(g_next, r):
+        g = r + gamma * g_next
+        return g, g
+
+    _, returns = lax.scan(back, jnp.zeros((), rewards.dtype), rewards, reverse=True)
+    return jnp.where(mask, returns, 0.0)
+
+
+def reinforce_losses(
+    log_prob: jax.Array, value: jax.Array, returns: jax.Array, mask: jax.Array, gamma: float, discount_t: bool
+) -> tuple[jax.Array, jax.Array]:
+    """(policy_loss, value_loss) of one episode (Sutton & Barto §13.4).
+
+    delta_t = G_t - v(S_t); value_loss = sum_t delta_t^2 / 2, whose gradient is -sum_t delta_t grad v,
+    the book's w-step; policy_loss = -sum_t gamma^t delta_t ln pi(A_t|S_t) with delta held constant,
+    the book's theta-step (gamma^t dropped when `discount_t` is False). Sums run over valid steps only.
+    """
+    delta = jnp.where(mask, returns - value, 0.0)
+    t = jnp.arange(log_prob.shape[0], dtype=log_prob.dtype)
+    weight = gamma**t if discount_t else jnp.ones_like(t)
+    policy_loss = -jnp.sum(jnp.where(mask, weight * lax.stop_gradient(delta) * log_prob, 0.0))
+    value_loss = 0.5 * jnp.sum(delta**2)
+    return policy_loss, value_loss
+
+
+def td_target(
+    reward: jax.Array, q_next_max: jax.Array, terminated: jax.Array, truncated: jax.Array, gamma: float,
+    bootstrap_on_truncation: bool,
+) -> jax.Array:
+    """r + gamma * max_a Q'(s', a), without the bootstrap term at termination (and at truncation too
+    when `bootstrap_on_truncation` is False, the PyTorch tutorial's choice)."""
+    stop = terminated if bootstrap_on_truncation else jnp.logical_or(terminated, truncated)
+    return reward + gamma * jnp.where(stop, 0.0, q_next_max)
+
+
+def huber(x: jax.Array, delta: float = 1.0) -> jax.Array:
+    """Huber loss (PyTorch SmoothL1Loss with beta = delta, times delta): x^2/2 inside, linear outside."""
+    a = jnp.abs(x)
+    return jnp.where(a <= delta, 0.5 * x**2, delta * (a - 0.5 * delta))
+
+
+def soft_update(target, online, tau: float):
+    """theta' <- tau * theta + (1 - tau) * theta'."""
+    return jax.tree.map(lambda t, o: tau * o + (1.0 - tau) * t, target, online)

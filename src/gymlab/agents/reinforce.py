@@ -1,0 +1,150 @@
+"""REINFORCE with a learned state-value baseline (Sutton & Barto 2nd ed. §13.4, episodic).
+
+Each episode is generated with the current policy inside a fixed-size `lax.scan` of
+`max_steps_in_episode` steps; steps after the episode's end are masked out (their observations are
+zeroed so nothing non-finite can leak into the gradients). Then one update per network over the whole
+episode: the value step on sum_t delta_t^2 / 2 and the policy step on -sum_t gamma^t delta_t ln pi,
+each with its own optimizer and step size (alpha_w, alpha_theta). With plain SGD this is exactly the
+book's per-step updates accumulated over the episode with the parameters held fixed during it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+from jax import lax
+
+from gymlab.agents import base, common, losses, networks
+from gymlab.agents.common import hp
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    """Hyperparameters of REINFORCE with baseline."""
+
+    gamma: float = hp(1.0, "discount factor gamma in [0, 1] (the study uses 1)")
+    lr_policy: float = hp(1e-3, "policy step size alpha_theta")
+    lr_value: float = hp(1e-3, "value (baseline) step size alpha_w")
+    hidden: tuple[int, ...] = hp((128,), "hidden layer widths of both the policy and the value network")
+    optimizer: str = hp("adam", "optimizer of both networks: adam or sgd")
+    discount_policy_gradient: bool = hp(
+        True, "multiply the policy step at time t by gamma^t, as in the book (False: drop that factor)"
+    )
+
+    def __post_init__(self):
+        common.check_unit("gamma", self.gamma)
+        common.check_positive("lr_policy", self.lr_policy)
+        common.check_positive("lr_value", self.lr_value)
+        common.check_hidden("hidden", self.hidden)
+        common.check_choice("optimizer", self.optimizer, ("adam", "sgd"))
+
+
+class ReinforceTrainer(base.Trainer):
+    """One run of REINFORCE with baseline; `run_episodes` scans one episode per iteration."""
+
+    batch_mode = "vmap"
+    record_keys = tuple(common.RECORD_DTYPES)
+
+    def __init__(self, config: Config, env_id: str):
+        super().__init__(config, env_id)
+        c = config
+        self.policy_sizes = (self.obs_dim, *c.hidden, self.num_actions)
+        self.value_sizes = (self.obs_dim, *c.hidden, 1)
+        self.max_steps = int(self.env_params.max_steps_in_episode)
+        self.opt_policy = base.make_optimizer(c.optimizer, c.lr_policy)
+        self.opt_value = base.make_optimizer(c.optimizer, c.lr_value)
+
+    def _init(self, key):
+        key, kp, kv = jax.random.split(key, 3)
+        policy = networks.mlp_init(kp, self.policy_sizes)
+        value = networks.mlp_init(kv, self.value_sizes)
+        return {
+            "policy": policy,
+            "value": value,
+            "opt_policy": self.opt_policy.init(policy),
+            "opt_value": self.opt_value.init(value),
+            "key": key,
+            "cum_steps": jnp.zeros((), jnp.int32),
+            "finite": jnp.array(True),
+        }
+
+    def rollout(self, policy, key):
+        """One episode under `policy`, padded to max_steps: obs [T, d], action, reward, mask [T]."""
+        env, params = self.env, self.env_params
+        k_reset, k_steps = jax.random.split(key)
+        obs, state = env.reset(k_reset, params)
+
+        def step(c, k):
+            obs, state, alive = c
+            k_act, k_env = jax.random.split(k)
+            action = jax.random.categorical(k_act, networks.mlp_apply(policy, obs)).astype(jnp.int32)
+            next_obs, next_state, reward, terminated, truncated, _ = env.step_env(k_env, state, action, params)
+            out = (jnp.where(alive, obs, 0.0), action, jnp.where(alive, reward, 0.0), alive)
+            done = jnp.logical_or(terminated, truncated)
+            # After the end, keep the final state: padding steps never see diverging dynamics.
+            keep = lambda new, old: jnp.where(alive, new, old)  # noqa: E731
+            nxt = (keep(next_obs, obs), jax.tree.map(keep, next_state, state), jnp.logical_and(alive, ~done))
+            return nxt, out
+
+        _, traj = lax.scan(step, (obs, state, jnp.array(True)), jax.random.split(k_steps, self.max_steps))
+        return traj
+
+    def episode_losses(self, policy, value, obs, action, reward, mask):
+        """(policy_loss, value_loss, v) of one padded episode."""
+        c = self.config
+        returns = losses.discounted_returns(reward, mask, c.gamma)
+        log_pi = jax.nn.log_softmax(networks.mlp_apply(policy, obs))
+        log_prob = jnp.take_along_axis(log_pi, action[:, None], axis=1)[:, 0]
+        v = networks.mlp_apply(value, obs)[:, 0]
+        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, c.gamma, c.discount_policy_gradient)
+        return pl, vl, v
+
+    def update(self, carry, traj):
+        """Carry after one update of both networks on the episode `traj`; also the loss and mean v."""
+        obs, action, reward, mask = traj
+
+        def objective(nets):
+            pl, vl, v = self.episode_losses(nets[0], nets[1], obs, action, reward, mask)
+            return pl + vl, v
+
+        (loss, v), (g_policy, g_value) = jax.value_and_grad(objective, has_aux=True)(
+            (carry["policy"], carry["value"])
+        )
+        up, opt_policy = self.opt_policy.update(g_policy, carry["opt_policy"], carry["policy"])
+        uv, opt_value = self.opt_value.update(g_value, carry["opt_value"], carry["value"])
+        policy = jax.tree.map(jnp.add, carry["policy"], up)
+        value = jax.tree.map(jnp.add, carry["value"], uv)
+        finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite((policy, value))
+        new = dict(carry, policy=policy, value=value, opt_policy=opt_policy, opt_value=opt_value, finite=finite)
+        value_mean = common.safe_mean(jnp.sum(jnp.where(mask, v, 0.0)), jnp.sum(mask))
+        return new, loss, value_mean
+
+    def _run(self, carry, n):
+        def episode(carry, _):
+            key, k_ep = jax.random.split(carry["key"])
+            traj = self.rollout(carry["policy"], k_ep)
+            carry, loss, value_mean = self.update(dict(carry, key=key), traj)
+            length = jnp.sum(traj[3]).astype(jnp.int32)
+            carry["cum_steps"] = carry["cum_steps"] + length
+            record = {
+                "length": length,
+                "return": jnp.sum(traj[2]),
+                "cum_steps": carry["cum_steps"],
+                "loss": loss,
+                "value_mean": value_mean,
+                "finite": carry["finite"],
+            }
+            return carry, record
+
+        return lax.scan(episode, carry, None, length=n)
+
+    def _greedy(self, params, obs):
+        return jnp.argmax(networks.mlp_apply(params["policy"], obs), axis=-1)
+
+    def policy_params(self, carry):
+        return {"policy": carry["policy"], "value": carry["value"]}
+
+
+make_trainer, make_train = base.algorithm_module(Config, ReinforceTrainer)
