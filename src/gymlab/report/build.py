@@ -1,0 +1,244 @@
+"""The reproduction report: gymlab's numbers beside the study's, the conclusion test, ablations, figures.
+
+Reads saved results folders only. Wording is strict: an experiment is "reproduced" only when the study's
+converged mean lies inside gymlab's bootstrap 95% CI of the converged mean over finite runs; otherwise it
+is "not reproduced" with the measured number. Runs that became non-finite are excluded and listed.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+from collections.abc import Sequence
+from os import PathLike
+from pathlib import Path
+
+from gymlab.errors import GymlabError
+from gymlab.experiments import stats
+from gymlab.plots.figures import draw_curves, plot_experiments
+from gymlab.plots.folders import Experiment, difference_labels, load_experiment, load_experiments
+from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown
+from gymlab.report.study import CONCLUSION, SOURCE, study_result
+
+ALPHA = 0.05
+AblationItem = str | PathLike | tuple[str, str | PathLike]
+
+
+def _f(x: float | None, digits: int = 2) -> str:
+    """A number for a table; "—" for missing."""
+    return "—" if x is None else f"{x:.{digits}f}"
+
+
+def _title(algo: str, env: str) -> str:
+    """"REINFORCE on CartPole-v0"."""
+    return f"{ {'reinforce': 'REINFORCE', 'dqn': 'DQN'}.get(algo, algo)} on {env}"
+
+
+def _name(exp: Experiment) -> str:
+    """The title of an experiment's algorithm and environment."""
+    return _title(exp.algo, exp.env)
+
+
+def study_verdict(summary: dict, study_mean: float | None) -> tuple[str, str]:
+    """("yes"/"no"/"—", a sentence) on whether the study's number lies inside gymlab's CI."""
+    conv = summary["converged"]
+    if study_mean is None:
+        return "—", "the study reports no number for this experiment"
+    if conv["ci_low"] is None or conv["ci_high"] is None:
+        return "—", f"cannot be judged: {conv['n']} finite run(s), a CI needs at least 2"
+    interval = f"95% CI [{_f(conv['ci_low'])}, {_f(conv['ci_high'])}]"
+    measured = f"{_f(conv['mean'])} ± {_f(conv['std'])} over {conv['n']} runs"
+    if conv["ci_low"] <= study_mean <= conv["ci_high"]:
+        return "yes", f"reproduced: the study's {study_mean} lies inside gymlab's {interval} ({measured})"
+    return "no", f"not reproduced: gymlab measured {measured}, {interval}; the study reports {study_mean}"
+
+
+def _solve_cell(solve: dict) -> str:
+    """"412 [300, inf]" for median and quartiles of episodes to solve."""
+    if solve["n_runs"] == 0:
+        return "—"
+    fmt = lambda v: "not solved" if v is None else f"{v:.0f}"  # noqa: E731 - inf is serialised as None
+    return f"{fmt(solve['median'])} [{fmt(solve['q25'])}, {fmt(solve['q75'])}]"
+
+
+def _experiment_rows(exps: Sequence[Experiment], summaries: Sequence[dict]) -> list[list[str]]:
+    """One row of the main table per experiment."""
+    rows = []
+    for exp, s in zip(exps, summaries):
+        ref = study_result(exp.algo, exp.env)
+        inside, _ = study_verdict(s, ref.converged_mean if ref else None)
+        conv, solve = s["converged"], s["solve"]
+        rows.append([
+            _name(exp), exp.path.name, f"{s['runs_finite']}/{s['runs']}",
+            f"{_f(conv['mean'])} ± {_f(conv['std'])}", f"[{_f(conv['ci_low'])}, {_f(conv['ci_high'])}]",
+            f"{ref.converged_mean}" if ref else "—", inside,
+            f"{solve['n_solved']}/{solve['n_runs']}", _solve_cell(solve),
+        ])
+    return rows
+
+
+def experiments_section(exps: Sequence[Experiment], summaries: Sequence[dict]) -> list[Block]:
+    """The table of converged means beside the study's, and one sentence per experiment."""
+    blocks: list[Block] = [
+        Heading(2, "Converged episode length: gymlab beside the study"),
+        Para(f"Converged length of a run: mean length of its last {stats.WINDOW} episodes. Mean ± sample std "
+             "over finite runs; 95% CI: bootstrap (BCa, 9999 resamples, fixed seed) of the mean over runs. "
+             f"Solved: the trailing {stats.WINDOW}-episode mean meets the environment's criterion; episodes to "
+             "solve counts episodes up to the last one of the first such window (median [quartiles]; unsolved "
+             "runs rank last)."),
+        Table(["experiment", "folder", "finite runs", "gymlab mean ± std", "gymlab 95% CI", "study",
+               "study in CI", "runs solved", "episodes to solve"], _experiment_rows(exps, summaries)),
+    ]
+    for exp, s in zip(exps, summaries):
+        ref = study_result(exp.algo, exp.env)
+        text = f"{_name(exp)} ({exp.path.name}): {study_verdict(s, ref.converged_mean if ref else None)[1]}."
+        if s["runs_nonfinite"]:
+            text += (f" {len(s['runs_nonfinite'])} run(s) became non-finite and are excluded from every number: "
+                     f"runs {', '.join(map(str, s['runs_nonfinite']))}.")
+        if ref:
+            text += f" Study setup ({ref.section}, {ref.figure}): {ref.hyperparameters}."
+        blocks.append(Para(text))
+    return blocks
+
+
+def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[dict]]:
+    """Per env with both algorithms: does DQN solve in fewer episodes than REINFORCE? (one-sided MWU)."""
+    blocks: list[Block] = [Heading(2, "The study's conclusion"), Para(f"Claim: {CONCLUSION}."),
+                           Para("Test: one-sided Mann–Whitney U that DQN's episodes to solve are smaller than "
+                                "REINFORCE's (finite runs; unsolved runs rank last, tied with each other); "
+                                f"supported when p < {ALPHA}. P(fewer): probability that a DQN run needs fewer "
+                                "episodes than a REINFORCE run. P(better length): the same for converged length "
+                                "in the environment's direction. With several folders of one algorithm on an env, the first given is "
+                                "tested.")]
+    rows, results = [], []
+    for env in dict.fromkeys(e.env for e in exps):
+        dqn = next((e for e in exps if e.env == env and e.algo == "dqn"), None)
+        rf = next((e for e in exps if e.env == env and e.algo == "reinforce"), None)
+        if dqn is None or rf is None:
+            continue
+        c = stats.compare(dqn, rf)
+        t = c["episodes_to_solve"]
+        verdict = "supported" if t["p_less"] is not None and t["p_less"] < ALPHA else "not supported"
+        results.append({"env": env, "dqn": str(dqn.path), "reinforce": str(rf.path), **c, "verdict": verdict})
+        rows.append([env, dqn.path.name, rf.path.name, _f(t["u"], 1), _f(t["p_less"], 4), _f(t["prob_fewer"]),
+                     _f(c["prob_improvement_converged"]), verdict])
+    if rows:
+        blocks.append(Table(["env", "DQN folder", "REINFORCE folder", "U", "p (one-sided)", "P(fewer)",
+                             "P(better length)", "DQN solves in fewer episodes"], rows))
+    else:
+        blocks.append(Para("Not tested: no environment has both a DQN and a REINFORCE folder among the inputs."))
+    return blocks, results
+
+
+def _ablation_groups(items: Sequence[AblationItem], baselines: Sequence[Experiment]):
+    """[(algo, env, [(label, experiment, is_baseline)])] with labels from config differences if not given."""
+    loaded = [(it[0], load_experiment(it[1])) if isinstance(it, tuple) else (None, load_experiment(it))
+              for it in items]
+    groups = []
+    for key in dict.fromkeys((e.algo, e.env) for _, e in loaded):
+        members = [(lab, e) for lab, e in loaded if (e.algo, e.env) == key]
+        base = next((b for b in baselines if (b.algo, b.env) == key), None)
+        exps = ([base] if base else []) + [e for _, e in members]
+        auto = difference_labels(exps)
+        labelled = [(f"baseline ({auto[0]})", base, True)] if base else []
+        labelled += [(lab or auto[i + bool(base)], e, False) for i, (lab, e) in enumerate(members)]
+        groups.append((key[0], key[1], labelled))
+    return groups
+
+
+def ablation_section(items: Sequence[AblationItem], baselines: Sequence[Experiment], fig_dir: Path,
+                     band: str) -> tuple[list[Block], list[dict]]:
+    """Per (algo, env): a table of variants, a sentence on which contain the study's number, a figure."""
+    if not items:
+        return [], []
+    blocks: list[Block] = [Heading(2, "Ablation")]
+    out = []
+    for algo, env, variants in _ablation_groups(items, baselines):
+        ref = study_result(algo, env)
+        rows, inside = [], []
+        for label, exp, is_base in variants:
+            s = stats.summarize(exp)
+            mark, _ = study_verdict(s, ref.converged_mean if ref else None)
+            conv = s["converged"]
+            rows.append([label, exp.path.name, f"{s['runs_finite']}/{s['runs']}",
+                         f"{_f(conv['mean'])} ± {_f(conv['std'])}", f"[{_f(conv['ci_low'])}, {_f(conv['ci_high'])}]",
+                         f"{s['solve']['n_solved']}/{s['solve']['n_runs']}", mark])
+            if mark == "yes" and not is_base:
+                inside.append(label)
+            out.append({"algo": algo, "env": env, "label": label, "baseline": is_base, "folder": str(exp.path),
+                        "summary": s})
+        blocks.append(Heading(3, _title(algo, env)))
+        blocks.append(Table(["variant", "folder", "finite runs", "mean ± std", "95% CI", "runs solved",
+                             "study in CI"], rows))
+        if ref is None:
+            blocks.append(Para("The study reports no number for this experiment."))
+        elif inside:
+            blocks.append(Para(f"The study's {ref.converged_mean} lies inside the 95% CI of: {'; '.join(inside)}."))
+        else:
+            blocks.append(Para(f"No variant has the study's {ref.converged_mean} inside its 95% CI: none does."))
+        stem = fig_dir / f"ablation_report_{algo}_{env}"
+        png = draw_curves([(lab, e) for lab, e, _ in variants], stem, band, f"{_title(algo, env)}: ablation")[0]
+        blocks.append(Image(f"{_title(algo, env)}: ablation variants", png))
+    return blocks, out
+
+
+def _command(exp: Experiment) -> str | None:
+    """The command recorded with a folder (metadata "command"/"argv", or config "command")."""
+    for source in (exp.metadata, exp.config):
+        if isinstance(source.get("command"), str):
+            return source["command"]
+        if isinstance(source.get("argv"), list):
+            return shlex.join(map(str, source["argv"]))
+    return None
+
+
+def _versions(meta: dict) -> str:
+    """"gymlab 0.1.0, jax 0.10.2, ..." from metadata.json."""
+    v = meta.get("versions")
+    if not isinstance(v, dict):
+        v = {k: meta[k] for k in ("gymlab", "jax", "gymnasium", "python") if k in meta}
+    return ", ".join(f"{k} {val}" for k, val in v.items()) or "not recorded"
+
+
+def details_section(exps: Sequence[Experiment], command: str | None) -> list[Block]:
+    """Wall and compile time, versions, machine, status, and how to reproduce."""
+    rows = [[_name(e), e.path.name, _f(e.metadata.get("wall_time_s"), 1), _f(e.metadata.get("compile_time_s"), 1),
+             str(e.metadata.get("status", "—")), str(e.metadata.get("machine", "—")), _versions(e.metadata)]
+            for e in exps]
+    blocks: list[Block] = [Heading(2, "Runs"), Table(["experiment", "folder", "wall time (s)", "compile time (s)",
+                                                      "status", "machine", "versions"], rows),
+                           Heading(2, "Reproduce")]
+    if command:
+        return blocks + [Code(command)]
+    recorded = [(e.path.name, _command(e)) for e in exps]
+    if all(c is None for _, c in recorded):
+        return blocks + [Para("No command was recorded in metadata.json or config.yaml, and none was given.")]
+    return blocks + [Code("\n".join(f"# {name}\n{c or '(not recorded)'}" for name, c in recorded))]
+
+
+def write_report(dirs: Sequence[str | PathLike], out_dir: str | PathLike, ablation_dirs: Sequence[AblationItem] = (),
+                 command: str | None = None, band: str = "std") -> tuple[Path, Path]:
+    """report.md, report.html (self-contained), summary.json and figures/ in `out_dir` from results folders."""
+    exps = load_experiments(dirs)
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise GymlabError(f"{out}: cannot create the report folder: {exc.strerror}") from None
+    summaries = [stats.summarize(e) for e in exps]
+    blocks: list[Block] = [Heading(1, "gymlab reproduction report"), Para(f"Study: {SOURCE}.")]
+    blocks += experiments_section(exps, summaries)
+    conclusion, tests = conclusion_section(exps)
+    blocks += conclusion
+    ablation, variants = ablation_section(ablation_dirs, exps, out / "figures", band)
+    blocks += ablation
+    blocks.append(Heading(2, "Figures"))
+    blocks += [Image(title, paths[0]) for title, paths in plot_experiments(exps, out / "figures", band)]
+    blocks += details_section(exps, command)
+    md, page = out / "report.md", out / "report.html"
+    md.write_text(to_markdown(blocks, out))
+    page.write_text(to_html(blocks, "gymlab reproduction report"))
+    summary = {"experiments": [{"folder": str(e.path), **s} for e, s in zip(exps, summaries)],
+               "conclusion_tests": tests, "ablation": variants}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+    return md, page
