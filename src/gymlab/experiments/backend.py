@@ -1,0 +1,52 @@
+"""The experiments layer's only doors into `gymlab.agents`, `gymlab.envs` and the presets.
+
+Everything the runner, evaluation and rendering need from the other layers goes through these few
+functions, so the contract in docs/architecture.md is consumed in one place (and tests can stand in a
+small fake algorithm here).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def get_algo(name: str) -> Any:
+    """The algorithm module (`.Config`, `.make_trainer`); ValueError for an unknown name."""
+    from gymlab import agents
+
+    return agents.get(name)
+
+
+def batched(trainer: Any) -> Any:
+    """All runs of `trainer` at once: `.init(keys)`, `.run_episodes(carries, n)`."""
+    from gymlab.agents.batch import BatchedTrainer
+
+    return BatchedTrainer(trainer)
+
+
+def run_keys(seed: int, runs: int) -> Any:
+    """The PRNG keys of runs 0..runs-1, stacked; run i depends on (seed, i) alone."""
+    import jax.numpy as jnp
+
+    from gymlab import agents
+
+    return jnp.stack([agents.run_key(seed, i) for i in range(runs)])
+
+
+def make_env(env_id: str) -> tuple[Any, Any]:
+    """The pure JAX environment and its params."""
+    from gymlab import envs
+
+    return envs.make(env_id)
+
+
+def get_preset(algo: str, env_id: str, name: str | None) -> dict[str, Any]:
+    """The preset's values as a dict: agent Config fields, optionally experiment keys (runs, ...)."""
+    from gymlab.experiments import presets
+
+    preset = presets.get_preset(algo, env_id, name)
+    if isinstance(preset, dict):
+        return dict(preset)
+    import dataclasses
+
+    return dataclasses.asdict(preset)

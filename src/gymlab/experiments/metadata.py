@@ -1,0 +1,82 @@
+"""What metadata.json records about the software, the machine and the time an experiment took."""
+
+from __future__ import annotations
+
+import datetime
+import importlib.metadata
+import os
+import platform
+from typing import Any
+
+_PACKAGES = ("gymlab", "jax", "jaxlib", "flax", "optax", "gymnasium", "numpy")
+# jax.monitoring duration events that together are the time spent tracing, lowering and compiling.
+COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_trace_duration",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
+
+
+class CompileClock:
+    """Seconds JAX spends compiling, summed from jax.monitoring events (one listener per process)."""
+
+    _total = 0.0
+    _registered = False
+
+    @classmethod
+    def seconds(cls) -> float:
+        """Compile seconds so far in this process."""
+        if not cls._registered:
+            import jax.monitoring
+
+            jax.monitoring.register_event_duration_secs_listener(cls._listen)
+            cls._registered = True
+        return cls._total
+
+    @classmethod
+    def _listen(cls, event: str, duration: float, **_: Any) -> None:
+        if event in COMPILE_EVENTS:
+            cls._total += duration
+
+
+def versions() -> dict[str, str | None]:
+    """Installed versions of gymlab and the libraries results depend on, and of Python."""
+    found: dict[str, str | None] = {}
+    for name in _PACKAGES:
+        try:
+            found[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            found[name] = None
+    found["python"] = platform.python_version()
+    return found
+
+
+def machine() -> dict[str, Any]:
+    """The hardware and OS: architecture, CPU model, core count, JAX backend and device count."""
+    import jax
+
+    return {
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "cpu": _cpu_model(),
+        "cpu_count": os.cpu_count(),
+        "jax_backend": jax.default_backend(),
+        "jax_devices": jax.device_count(),
+    }
+
+
+def _cpu_model() -> str:
+    """The CPU's model name (from /proc/cpuinfo where there is one)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def now() -> str:
+    """The current UTC time, ISO 8601, to the second."""
+    return datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()

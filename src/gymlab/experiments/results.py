@@ -1,0 +1,103 @@
+"""Load a results folder written by the runner.
+
+    from gymlab.experiments import results
+    res = results.load("results/dqn-CartPole-v0")      # Results(config, metadata, records, ...)
+    res.records                                         # pandas DataFrame, one row per (run, episode)
+    params = results.load_params("results/dqn-CartPole-v0", run=0)   # nested dict of numpy arrays
+
+`records` columns: run, episode (both from 0), length, return, cum_steps, loss, value_mean, finite, and
+epsilon for DQN. Every problem with the folder is an ExperimentError with a one-line message.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from gymlab.experiments import _io, _trees
+from gymlab.experiments.config import load_yaml_config
+from gymlab.experiments.errors import ExperimentError, first_line
+from gymlab.experiments.records import REQUIRED
+
+
+@dataclasses.dataclass(frozen=True)
+class Results:
+    """One experiment folder: resolved config, metadata, per-episode records (and summary, path)."""
+
+    config: dict
+    metadata: dict
+    records: pd.DataFrame
+    summary: dict = dataclasses.field(default_factory=dict)
+    path: Path | None = None
+
+
+def load(path: str | Path) -> Results:
+    """The complete results folder at `path`; ExperimentError if missing, unfinished or damaged."""
+    folder = Path(path)
+    if not folder.is_dir():
+        raise ExperimentError(f"no results folder at {folder}")
+    if not (folder / "config.yaml").is_file():
+        raise ExperimentError(f"{folder} is not a gymlab results folder (no config.yaml)")
+    config = load_yaml_config(folder / "config.yaml")
+    metadata = _load_json(folder / "metadata.json")
+    if not (folder / "records.parquet").is_file():
+        done = metadata.get("episodes_done", 0)
+        raise ExperimentError(
+            f"{folder} is not finished ({done} of {config.get('episodes', '?')} episodes); "
+            f"rerun its train command to resume"
+        )
+    summary = _load_json(folder / "summary.json") if (folder / "summary.json").is_file() else {}
+    return Results(config=config, metadata=metadata, records=load_records(folder), summary=summary, path=folder)
+
+
+def load_records(path: str | Path) -> pd.DataFrame:
+    """records.parquet of the folder `path`, checked for the documented columns."""
+    file = Path(path) / "records.parquet"
+    try:
+        frame = pd.read_parquet(file)
+    except FileNotFoundError:
+        raise ExperimentError(f"missing {file}") from None
+    except Exception as e:  # pyarrow raises ArrowInvalid, OSError, ... for a damaged file
+        raise ExperimentError(f"cannot read {file}: {first_line(e)}") from None
+    missing = [c for c in REQUIRED if c not in frame.columns]
+    if missing:
+        raise ExperimentError(f"{file} lacks the columns {', '.join(missing)}")
+    return frame
+
+
+def params_path(path: str | Path, run: int) -> Path:
+    """Where the final parameters of `run` are saved."""
+    return Path(path) / "params" / f"run_{run:03d}.safetensors"
+
+
+def load_params_flat(path: str | Path, run: int) -> dict[str, Any]:
+    """The final parameters of `run` as {"a/b/c": numpy array}."""
+    file = params_path(path, run)
+    if not file.is_file():
+        raise ExperimentError(f"no parameters for run {run} ({file} is missing)")
+    try:
+        return _io.read_arrays(file)[0]
+    except Exception as e:  # safetensors raises several types for a damaged file
+        raise ExperimentError(f"cannot read {file}: {first_line(e)}") from None
+
+
+def load_params(path: str | Path, run: int) -> dict[str, Any]:
+    """The final parameters of `run` as nested dicts of numpy arrays (the saved "a/b/c" names)."""
+    return _trees.nest(load_params_flat(path, run))
+
+
+def _load_json(file: Path) -> dict:
+    """A JSON object; ExperimentError if missing or damaged."""
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ExperimentError(f"missing {file}") from None
+    except (OSError, ValueError) as e:
+        raise ExperimentError(f"cannot read {file}: {first_line(e)}") from None
+    if not isinstance(data, dict):
+        raise ExperimentError(f"{file} does not hold a JSON object")
+    return data
