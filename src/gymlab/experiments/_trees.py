@@ -26,7 +26,8 @@ def flatten(tree: Any) -> dict[str, np.ndarray]:
 
 
 def restore_like(template: Any, flat: dict[str, np.ndarray], what: str) -> Any:
-    """`template`'s structure filled with the arrays of `flat`; names, shapes and dtypes must match."""
+    """`template`'s structure (arrays or ShapeDtypeStructs) filled with the arrays of `flat`; names,
+    shapes and dtypes must match."""
     import jax
 
     paths, treedef = jax.tree_util.tree_flatten_with_path(template)
@@ -35,11 +36,9 @@ def restore_like(template: Any, flat: dict[str, np.ndarray], what: str) -> Any:
         name = "/".join(_key_name(k) for k in path)
         if name not in flat:
             raise ExperimentError(f"{what} lacks the array {name!r}")
-        array, ref = flat[name], np.asarray(leaf)
-        if array.shape != ref.shape or array.dtype != ref.dtype:
-            raise ExperimentError(
-                f"{what}: {name!r} is {array.dtype}{list(array.shape)}, expected {ref.dtype}{list(ref.shape)}"
-            )
+        array, shape, dtype = flat[name], tuple(leaf.shape), np.dtype(leaf.dtype)
+        if array.shape != shape or array.dtype != dtype:
+            raise ExperimentError(f"{what}: {name!r} is {array.dtype}{list(array.shape)}, expected {dtype}{list(shape)}")
         leaves.append(array)
     if len(flat) != len(leaves):
         extra = sorted(set(flat) - {"/".join(_key_name(k) for k in p) for p, _ in paths})

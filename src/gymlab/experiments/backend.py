@@ -42,8 +42,16 @@ def make_env(env_id: str) -> tuple[Any, Any]:
 
 def get_preset(algo: str, env_id: str, name: str | None) -> dict[str, Any]:
     """The preset's values as a dict: agent Config fields, optionally experiment keys (runs, ...)."""
-    from gymlab.experiments import presets
+    import importlib
 
+    try:
+        presets = importlib.import_module("gymlab.experiments.presets")
+    except ModuleNotFoundError as e:  # presets are optional until they land: the Config defaults
+        if e.name != "gymlab.experiments.presets":
+            raise
+        if name is not None:
+            raise ValueError(f"unknown preset {name!r} (no presets are installed)") from None
+        return {}
     preset = presets.get_preset(algo, env_id, name)
     if isinstance(preset, dict):
         return dict(preset)

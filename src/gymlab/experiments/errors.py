@@ -1,9 +1,11 @@
-"""The one error type of the experiments layer: its message is a single line meant for the user."""
+"""The experiments layer's errors: GymlabErrors whose message is a single line meant for the user."""
 
 from __future__ import annotations
 
+from gymlab.errors import GymlabError
 
-class ExperimentError(Exception):
+
+class ExperimentError(GymlabError):
     """A problem with an experiment's input or its results folder; `str(e)` is one line."""
 
 

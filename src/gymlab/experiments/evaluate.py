@@ -1,0 +1,104 @@
+"""Greedy evaluation and rollouts of a results folder's final parameters on the pure JAX environment.
+
+Each episode is one compiled `lax.scan` over the environment's time limit (steps after the episode's
+end are masked), vmapped over episodes and over runs. Episode keys of run r come from (seed, r) alone.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from gymlab.experiments import _trees, backend, results
+from gymlab.experiments.config import agent_config
+from gymlab.experiments.errors import ExperimentError
+
+
+def load_policy(path: str | Path) -> tuple[Any, list[Any], dict]:
+    """(trainer, the final policy params of every run as the trainer's pytrees, the folder's config)."""
+    import jax
+
+    res = results.load(path)
+    config = res.config
+    try:
+        trainer = backend.get_algo(config["algo"]).make_trainer(agent_config(config), config["env"])
+    except (KeyError, TypeError) as e:
+        raise ExperimentError(f"{path}/config.yaml is not a complete experiment config ({e})") from None
+    template = jax.eval_shape(lambda k: trainer.policy_params(trainer.init(k)), jax.random.PRNGKey(0))
+    params = [
+        _trees.restore_like(template, results.load_params_flat(path, run), str(results.params_path(path, run)))
+        for run in range(int(config["runs"]))
+    ]
+    return trainer, params, config
+
+
+def episode_fn(trainer: Any, env_id: str):
+    """episode(params, key) -> (states before each step, states after, alive[t], reward[t]), jittable."""
+    import jax
+    import jax.numpy as jnp
+
+    env, env_params = backend.make_env(env_id)
+    steps = int(env_params.max_steps_in_episode)
+
+    def episode(params, key):
+        key_reset, key_steps = jax.random.split(key)
+        obs, state = env.reset(key_reset, env_params)
+
+        def step(carry, k):
+            obs, state, done = carry
+            action = trainer.greedy_action(params, obs)
+            next_obs, next_state, reward, terminated, truncated, _ = env.step_env(k, state, action, env_params)
+            alive = jnp.logical_not(done)
+            done = done | terminated | truncated
+            return (next_obs, next_state, done), (state, next_state, alive, jnp.where(alive, reward, 0.0))
+
+        _, out = jax.lax.scan(step, (obs, state, jnp.array(False)), jax.random.split(key_steps, steps))
+        return out
+
+    return episode
+
+
+def evaluate(path: str | Path, episodes: int = 100, seed: int = 0) -> pd.DataFrame:
+    """One row per run: mean/std/min/max length and mean return over `episodes` greedy episodes."""
+    import jax
+    import jax.numpy as jnp
+
+    if episodes < 1:
+        raise ValueError(f"episodes must be >= 1, got {episodes}")
+    trainer, params, config = load_policy(path)
+    episode = episode_fn(trainer, config["env"])
+
+    def lengths_returns(p, key):
+        _, _, alive, rewards = episode(p, key)
+        return alive.sum(), rewards.sum()
+
+    runs = len(params)
+    keys = jnp.stack([jax.random.split(jax.random.fold_in(jax.random.PRNGKey(seed), r), episodes) for r in range(runs)])
+    stacked = jax.tree.map(lambda *xs: np.stack(xs), *params)
+    per_run = jax.vmap(jax.vmap(lengths_returns, in_axes=(None, 0)), in_axes=(0, 0))
+    lengths, returns = jax.device_get(jax.jit(per_run)(stacked, keys))
+    return pd.DataFrame({
+        "run": np.arange(runs),
+        "mean_length": lengths.mean(axis=1),
+        "std_length": lengths.std(axis=1),
+        "min_length": lengths.min(axis=1),
+        "max_length": lengths.max(axis=1),
+        "mean_return": returns.mean(axis=1),
+    })
+
+
+def rollout_states(path: str | Path, run: int, seed: int = 0) -> tuple[str, list[Any]]:
+    """(env id, the JAX states of one greedy episode of `run`, first to last)."""
+    import jax
+
+    trainer, params, config = load_policy(path)
+    if not 0 <= run < len(params):
+        raise ValueError(f"run must be in [0, {len(params) - 1}], got {run}")
+    key = jax.random.fold_in(jax.random.PRNGKey(seed), run)
+    before, after, alive, _ = jax.device_get(jax.jit(episode_fn(trainer, config["env"]))(params[run], key))
+    n = int(np.asarray(alive).sum())
+    pick = lambda tree, t: jax.tree.map(lambda x: x[t], tree)  # noqa: E731
+    return config["env"], [pick(before, 0)] + [pick(after, t) for t in range(n)]
