@@ -37,15 +37,16 @@ def synthetic_records(env: str, runs: int = 4, episodes: int = 150, speed: float
 
 
 def write_folder(path: Path, algo: str, env: str, agent: dict | None = None, metadata: dict | None = None,
-                 **kwargs) -> Path:
-    """A results folder with synthetic records; returns its path."""
+                 records: pd.DataFrame | None = None, **kwargs) -> Path:
+    """A results folder with `records` (default: `synthetic_records(env, **kwargs)`); returns its path."""
     path.mkdir(parents=True, exist_ok=True)
-    records = synthetic_records(env, **kwargs)
+    records = synthetic_records(env, **kwargs) if records is None else records
     config = {"algo": algo, "env": env, "preset": None, "runs": int(records["run"].nunique()),
               "episodes": int(records["episode"].nunique()), "seed": 0, "chunk_episodes": 50,
               "agent": agent or {"lr": 1e-3}}
     meta = {"versions": {"gymlab": "0.1.0", "jax": "0.10.2", "gymnasium": "1.2.0", "python": "3.11.9"},
-            "machine": "test box", "wall_time_s": 12.5, "compile_time_s": 3.25, "status": "complete"}
+            "machine": {"cpu": "test cpu", "cpu_count": 2, "jax_backend": "cpu", "jax_devices": 2},
+            "wall_time_s": 12.5, "compile_time_s": 3.25, "status": "complete"}
     meta.update(metadata or {})
     (path / "config.yaml").write_text(yaml.safe_dump(config))
     (path / "metadata.json").write_text(json.dumps(meta))
@@ -53,9 +54,19 @@ def write_folder(path: Path, algo: str, env: str, agent: dict | None = None, met
     return path
 
 
-@pytest.fixture
-def folders(tmp_path):
+def constant_records(lengths: list[float], episodes: int = 120) -> pd.DataFrame:
+    """Runs whose every episode has the given length (one run per entry): converged means known exactly."""
+    rows = [pd.DataFrame({"run": run, "episode": np.arange(episodes), "length": np.int32(n),
+                          "return": np.float32(n), "cum_steps": (np.arange(1, episodes + 1) * n).astype(np.int32),
+                          "loss": np.float32(0.0), "value_mean": np.float32(0.0), "finite": True})
+            for run, n in enumerate(lengths)]
+    return pd.concat(rows, ignore_index=True)
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
     """Four experiments of the study: REINFORCE and DQN on CartPole-v0 and Acrobot-v1 (DQN faster)."""
+    tmp_path = tmp_path_factory.mktemp("study")
     return {
         ("reinforce", "CartPole-v0"): write_folder(tmp_path / "rf_cp", "reinforce", "CartPole-v0", speed=0.5),
         ("dqn", "CartPole-v0"): write_folder(tmp_path / "dqn_cp", "dqn", "CartPole-v0", speed=2.0, seed=1,
@@ -65,3 +76,15 @@ def folders(tmp_path):
         ("dqn", "Acrobot-v1"): write_folder(tmp_path / "dqn_ac", "dqn", "Acrobot-v1", speed=2.0, seed=3,
                                             agent={"lr": 1e-4, "hidden": 128}),
     }
+
+
+@pytest.fixture
+def make_folder():
+    """`write_folder`, for tests that need their own folders."""
+    return write_folder
+
+
+@pytest.fixture
+def constant():
+    """`constant_records`, for folders with exactly known converged means."""
+    return constant_records

@@ -64,7 +64,8 @@ def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str 
                    label=f"solved: 100-episode mean {sign} {spec.solved_length:g}")
     ax_steps.set(xlabel="cumulative time steps (mean over runs)", ylabel="episode",
                  title=title or spec.id)
-    ax_len.set(xlabel="episode", ylabel=f"episode length: mean over runs, band {BANDS[band]}", ylim=(0, spec.max_episode_steps * 1.05))
+    ax_len.set(xlabel="episode", ylabel=f"episode length: mean over runs, band {BANDS[band]}",
+               ylim=(0, spec.max_episode_steps * 1.05))
     for ax in (ax_steps, ax_len):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
@@ -98,8 +99,8 @@ def figure_plan(experiments: Sequence[Experiment]) -> list[tuple[str, str, list[
             labels = [e.algo for e in group]
             if len(set(labels)) < len(labels):  # several folders of one algorithm: name them by config
                 labels = [f"{e.algo} ({lab})" for e, lab in zip(group, difference_labels(group, ignore=("algo",)))]
-            plan.append((_unique(_slug(f"compare_{env}"), taken), f"{' vs '.join(dict.fromkeys(e.algo for e in group))} on {env}",
-                         list(zip(labels, group))))
+            title = f"{' vs '.join(dict.fromkeys(e.algo for e in group))} on {env}"
+            plan.append((_unique(_slug(f"compare_{env}"), taken), title, list(zip(labels, group))))
         for algo in dict.fromkeys(e.algo for e in group):
             variants = [e for e in group if e.algo == algo]
             if len(variants) > 1:
@@ -108,7 +109,8 @@ def figure_plan(experiments: Sequence[Experiment]) -> list[tuple[str, str, list[
     return plan
 
 
-def plot_experiments(experiments: Sequence[Experiment], out_dir: str | PathLike, band: str = "std") -> list[tuple[str, list[Path]]]:
+def plot_experiments(experiments: Sequence[Experiment], out_dir: str | PathLike,
+                     band: str = "std") -> list[tuple[str, list[Path]]]:
     """Draw every figure of `figure_plan`; (title, [png, pdf]) for each."""
     out = Path(out_dir)
     return [(title, draw_curves(series, out / stem, band, title)) for stem, title, series in figure_plan(experiments)]

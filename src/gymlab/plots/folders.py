@@ -1,28 +1,23 @@
 """Reading results folders for plots and reports, and naming them by what differs in their configs.
 
-Reads saved results only (never agent code). Every problem with a folder becomes a one-line
-`GymlabError` naming the folder.
+Reads saved results only, through `gymlab.experiments.results.load` (never agent code). Every problem
+with a folder is a one-line `GymlabError` naming the folder.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import pyarrow
-import yaml
 
 from gymlab.envs.specs import get_spec
 from gymlab.errors import GymlabError
+from gymlab.experiments import results
 from gymlab.experiments.stats import RECORD_COLUMNS
-
-# What reading a damaged folder can raise; each becomes a GymlabError.
-_READ_ERRORS = (OSError, ValueError, KeyError, TypeError, yaml.YAMLError, pyarrow.ArrowException)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,30 +40,6 @@ class Experiment:
         return str(self.config.get("algo", "?"))
 
 
-def _read_layout(path: Path) -> Any:
-    """The documented folder layout read directly; used only until gymlab.experiments.results exists."""
-    config = yaml.safe_load((path / "config.yaml").read_text())
-    meta_file = path / "metadata.json"
-    metadata = json.loads(meta_file.read_text()) if meta_file.exists() else {}
-    records = pd.read_parquet(path / "records.parquet")
-    return Experiment(path, config, metadata, records)
-
-
-def _loader():
-    """`gymlab.experiments.results.load` when it exists, else the direct reader of the layout."""
-    try:
-        from gymlab.experiments.results import load
-    except ImportError:
-        return _read_layout
-    return load
-
-
-def _first_line(exc: BaseException) -> str:
-    """The first line of an exception's message, with its type when the message is empty."""
-    text = str(exc).strip().splitlines()
-    return text[0] if text else type(exc).__name__
-
-
 def load_experiment(path: str | PathLike) -> Experiment:
     """Read and check one results folder; GymlabError (one line) if it is missing, empty or damaged."""
     path = Path(path)
@@ -76,12 +47,7 @@ def load_experiment(path: str | PathLike) -> Experiment:
         raise GymlabError(f"{path}: no such results folder")
     if not any(path.iterdir()):
         raise GymlabError(f"{path}: empty folder, not a results folder")
-    try:
-        res = _loader()(path)
-    except GymlabError:
-        raise
-    except _READ_ERRORS as exc:
-        raise GymlabError(f"{path}: cannot read results: {_first_line(exc)}") from None
+    res = results.load(path)  # ExperimentError (a GymlabError) with one line if damaged or unfinished
     config, metadata, records = res.config, res.metadata, res.records
     if not isinstance(config, dict) or "env" not in config:
         raise GymlabError(f"{path}: config.yaml has no 'env'")

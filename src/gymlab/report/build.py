@@ -108,8 +108,8 @@ def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[di
                                 "REINFORCE's (finite runs; unsolved runs rank last, tied with each other); "
                                 f"supported when p < {ALPHA}. P(fewer): probability that a DQN run needs fewer "
                                 "episodes than a REINFORCE run. P(better length): the same for converged length "
-                                "in the environment's direction. With several folders of one algorithm on an env, the first given is "
-                                "tested.")]
+                                "in the environment's direction. With several folders of one algorithm on "
+                                "an env, the first given is tested.")]
     rows, results = [], []
     for env in dict.fromkeys(e.env for e in exps):
         dqn = next((e for e in exps if e.env == env and e.algo == "dqn"), None)
@@ -200,10 +200,20 @@ def _versions(meta: dict) -> str:
     return ", ".join(f"{k} {val}" for k, val in v.items()) or "not recorded"
 
 
+def _machine(meta: dict) -> str:
+    """"<cpu>, 16 cores, jax cpu x16" from metadata.json's machine (a dict or a string)."""
+    m = meta.get("machine")
+    if not isinstance(m, dict):
+        return "—" if m is None else str(m)
+    parts = [m.get("cpu"), m.get("cpu_count") and f"{m['cpu_count']} cores",
+             m.get("jax_backend") and f"jax {m['jax_backend']} x{m.get('jax_devices', '?')}"]
+    return ", ".join(str(p) for p in parts if p) or "—"
+
+
 def details_section(exps: Sequence[Experiment], command: str | None) -> list[Block]:
     """Wall and compile time, versions, machine, status, and how to reproduce."""
     rows = [[_name(e), e.path.name, _f(e.metadata.get("wall_time_s"), 1), _f(e.metadata.get("compile_time_s"), 1),
-             str(e.metadata.get("status", "—")), str(e.metadata.get("machine", "—")), _versions(e.metadata)]
+             str(e.metadata.get("status", "—")), _machine(e.metadata), _versions(e.metadata)]
             for e in exps]
     blocks: list[Block] = [Heading(2, "Runs"), Table(["experiment", "folder", "wall time (s)", "compile time (s)",
                                                       "status", "machine", "versions"], rows),

@@ -1,0 +1,50 @@
+"""Figures from small synthetic results folders: one folder, a comparison, an ablation."""
+
+from __future__ import annotations
+
+import pytest
+
+from gymlab.errors import GymlabError
+from gymlab.plots.figures import figure_plan, plot_folders
+from gymlab.plots.folders import config_differences, load_experiments
+
+PNG_MAGIC, PDF_MAGIC = b"\x89PNG", b"%PDF"
+
+
+def test_one_folder_gives_one_figure_as_png_and_pdf(folders, tmp_path):
+    paths = plot_folders([folders[("dqn", "CartPole-v0")]], tmp_path / "out")
+    assert [p.suffix for p in paths] == [".png", ".pdf"]
+    assert paths[0].read_bytes()[:4] == PNG_MAGIC and paths[1].read_bytes()[:4] == PDF_MAGIC
+
+
+def test_several_folders_add_one_comparison_per_env(folders, tmp_path):
+    paths = plot_folders(list(folders.values()), tmp_path / "out", band="se")
+    names = {p.stem for p in paths}
+    assert {"compare_CartPole-v0", "compare_Acrobot-v1"} <= names
+    assert len(paths) == 2 * (4 + 2) and all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_folders_of_one_algo_and_env_make_an_ablation_labelled_by_config(make_folder, tmp_path):
+    dirs = [make_folder(tmp_path / f"lr{i}", "reinforce", "CartPole-v0", agent={"lr": lr, "hidden": 64}, runs=2,
+                        episodes=30) for i, lr in enumerate((1e-3, 5e-4))]
+    plan = figure_plan(load_experiments(dirs))
+    stem, _, series = plan[-1]
+    assert stem == "ablation_reinforce_CartPole-v0"
+    assert [label for label, _ in series] == ["agent.lr=0.001", "agent.lr=0.0005"]
+    paths = plot_folders(dirs, tmp_path / "out", band="ci")
+    assert any(p.name == "ablation_reinforce_CartPole-v0.pdf" for p in paths)
+
+
+def test_config_differences_are_flattened_and_only_varying():
+    diffs = config_differences([{"env": "a", "agent": {"lr": 1, "h": 2}}, {"env": "a", "agent": {"lr": 3, "h": 2}}])
+    assert diffs == [{"agent.lr": 1}, {"agent.lr": 3}]
+
+
+def test_a_bad_band_is_refused(folders, tmp_path):
+    with pytest.raises(ValueError, match="band"):
+        plot_folders([folders[("dqn", "Acrobot-v1")]], tmp_path, band="iqr")
+
+
+def test_no_folder_is_an_error(tmp_path):
+    with pytest.raises(GymlabError, match="no results folder"):
+        plot_folders([], tmp_path)
