@@ -100,23 +100,29 @@ def surface_to_array(surface) -> np.ndarray:
     return np.ascontiguousarray(np.transpose(pygame.surfarray.array3d(surface), (1, 0, 2)))
 
 
-def _field(obs_or_state, name, index):
-    """A named field of a state, or entry `index` of an observation / state vector."""
-    if hasattr(obs_or_state, name):
-        return float(np.asarray(getattr(obs_or_state, name)))
-    return float(np.asarray(obs_or_state, dtype=np.float64).reshape(-1)[index])
+def _angles(env_id: str, obs_or_state) -> tuple[float, float]:
+    """(x, theta) of CartPole or (theta1, theta2) of Acrobot from a state or an observation."""
+    names = ("x", "theta") if env_id.startswith("CartPole") else ("theta1", "theta2")
+    if all(hasattr(obs_or_state, n) for n in names):
+        return tuple(float(np.asarray(getattr(obs_or_state, n))) for n in names)
+    vector = np.asarray(obs_or_state, dtype=np.float64).reshape(-1)
+    if env_id.startswith("CartPole"):
+        return float(vector[0]), float(vector[2])
+    if vector.size == 4:  # a Gymnasium state: theta1, theta2, dtheta1, dtheta2
+        return float(vector[0]), float(vector[1])
+    c1, s1, c2, s2 = vector[:4]  # an observation: cos/sin of both angles
+    return math.atan2(s1, c1), math.atan2(s2, c2)
 
 
 def render_frame(env_id: str, obs_or_state) -> np.ndarray:
-    """uint8 HxWx3 picture of one state (JAX `EnvState`) or one observation of `env_id`."""
+    """uint8 HxWx3 picture of one state (JAX `EnvState` or Gymnasium state vector) or observation.
+
+    CartPole: 400x600 (x and theta are entries 0 and 2 of both). Acrobot: 500x500, from an `EnvState`,
+    a 4-vector (theta1, theta2, ...) or a 6-vector observation (cos/sin of the angles, ...).
+    """
     get_spec(env_id)  # ValueError for unknown ids
-    if env_id.startswith("CartPole"):
-        surface = draw_cartpole(_field(obs_or_state, "x", 0), _field(obs_or_state, "theta", 2))
-    elif hasattr(obs_or_state, "theta1"):
-        surface = draw_acrobot(float(np.asarray(obs_or_state.theta1)), float(np.asarray(obs_or_state.theta2)))
-    else:  # observation: cos/sin of both angles
-        c1, s1, c2, s2 = np.asarray(obs_or_state, dtype=np.float64).reshape(-1)[:4]
-        surface = draw_acrobot(math.atan2(s1, c1), math.atan2(s2, c2))
+    a, b = _angles(env_id, obs_or_state)
+    surface = draw_cartpole(a, b) if env_id.startswith("CartPole") else draw_acrobot(a, b)
     return surface_to_array(surface)
 
 
