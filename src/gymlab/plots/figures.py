@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from gymlab.envs.specs import get_spec
 from gymlab.experiments import stats
-from gymlab.plots.folders import Experiment, difference_labels, load_experiments
+from gymlab.plots.folders import Experiment, difference_labels, display_name, load_experiments
 
 BANDS = {"std": "±1 std over runs", "se": "±1 standard error", "ci": "95% CI of the mean (t)"}
 DPI = 120
@@ -64,8 +64,8 @@ def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str 
                    label=f"solved: 100-episode mean {sign} {spec.solved_length:g}")
     ax_steps.set(xlabel="cumulative time steps (mean over runs)", ylabel="episode",
                  title=title or spec.id)
-    ax_len.set(xlabel="episode", ylabel=f"episode length: mean over runs, band {BANDS[band]}",
-               ylim=(0, spec.max_episode_steps * 1.05))
+    ax_len.set(xlabel="episode", ylabel="episode length (steps)", ylim=(0, spec.max_episode_steps * 1.05))
+    ax_len.set_title(f"mean over runs, band: {BANDS[band]}", fontsize=9)
     for ax in (ax_steps, ax_len):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
@@ -92,19 +92,21 @@ def figure_plan(experiments: Sequence[Experiment]) -> list[tuple[str, str, list[
     plan = []
     for exp in experiments:
         plan.append((_unique(_slug(f"curves_{exp.algo}_{exp.env}_{exp.path.name}"), taken),
-                     f"{exp.algo} on {exp.env} ({exp.path.name})", [(exp.algo, exp)]))
+                     f"{exp.name} ({exp.path.name})", [(display_name(exp.algo), exp)]))
     for env in dict.fromkeys(e.env for e in experiments):
         group = [e for e in experiments if e.env == env]
         if len({e.algo for e in group}) > 1:
-            labels = [e.algo for e in group]
-            if len(set(labels)) < len(labels):  # several folders of one algorithm: name them by config
-                labels = [f"{e.algo} ({lab})" for e, lab in zip(group, difference_labels(group, ignore=("algo",)))]
-            title = f"{' vs '.join(dict.fromkeys(e.algo for e in group))} on {env}"
-            plan.append((_unique(_slug(f"compare_{env}"), taken), title, list(zip(labels, group))))
+            labels = {id(e): display_name(e.algo) for e in group}
+            for algo in {e.algo for e in group}:  # several folders of one algorithm: add what differs
+                same = [e for e in group if e.algo == algo]
+                if len(same) > 1:
+                    labels.update({id(e): f"{labels[id(e)]} ({d})" for e, d in zip(same, difference_labels(same))})
+            title = f"{' vs '.join(dict.fromkeys(display_name(e.algo) for e in group))} on {env}"
+            plan.append((_unique(_slug(f"compare_{env}"), taken), title, [(labels[id(e)], e) for e in group]))
         for algo in dict.fromkeys(e.algo for e in group):
             variants = [e for e in group if e.algo == algo]
             if len(variants) > 1:
-                plan.append((_unique(_slug(f"ablation_{algo}_{env}"), taken), f"{algo} on {env}: variants",
+                plan.append((_unique(_slug(f"ablation_{algo}_{env}"), taken), f"{display_name(algo)} on {env}: variants",
                              list(zip(difference_labels(variants), variants))))
     return plan
 

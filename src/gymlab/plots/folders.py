@@ -20,6 +20,14 @@ from gymlab.experiments import results
 from gymlab.experiments.stats import RECORD_COLUMNS
 
 
+ALGO_NAMES = {"reinforce": "REINFORCE", "dqn": "DQN"}
+
+
+def display_name(algo: str) -> str:
+    """"REINFORCE" / "DQN" as the study writes them; other names unchanged."""
+    return ALGO_NAMES.get(algo, algo)
+
+
 @dataclasses.dataclass(frozen=True)
 class Experiment:
     """One results folder: its path, resolved config, metadata and records (one row per run, episode)."""
@@ -38,6 +46,11 @@ class Experiment:
     def algo(self) -> str:
         """The algorithm name of the experiment ("reinforce" or "dqn")."""
         return str(self.config.get("algo", "?"))
+
+    @property
+    def name(self) -> str:
+        """"DQN on CartPole-v0"."""
+        return f"{display_name(self.algo)} on {self.env}"
 
 
 def load_experiment(path: str | PathLike) -> Experiment:

@@ -16,7 +16,7 @@ from pathlib import Path
 from gymlab.errors import GymlabError
 from gymlab.experiments import stats
 from gymlab.plots.figures import draw_curves, plot_experiments
-from gymlab.plots.folders import Experiment, difference_labels, load_experiment, load_experiments
+from gymlab.plots.folders import Experiment, difference_labels, display_name, load_experiment, load_experiments
 from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown
 from gymlab.report.study import CONCLUSION, SOURCE, study_result
 
@@ -31,12 +31,12 @@ def _f(x: float | None, digits: int = 2) -> str:
 
 def _title(algo: str, env: str) -> str:
     """"REINFORCE on CartPole-v0"."""
-    return f"{ {'reinforce': 'REINFORCE', 'dqn': 'DQN'}.get(algo, algo)} on {env}"
+    return f"{display_name(algo)} on {env}"
 
 
 def _name(exp: Experiment) -> str:
     """The title of an experiment's algorithm and environment."""
-    return _title(exp.algo, exp.env)
+    return exp.name
 
 
 def study_verdict(summary: dict, study_mean: float | None) -> tuple[str, str]:
