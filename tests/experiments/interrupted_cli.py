@@ -1,0 +1,54 @@
+"""`gymlab` run as a subprocess with a handicap, for the resume tests (see test_resume.py).
+
+GYMLAB_TEST_MODE=slow: every chunk waits 0.3 s first, so the test can kill the process mid-run.
+GYMLAB_TEST_MODE=die-in-save: the process SIGKILLs itself while writing its second checkpoint, after
+the temporary file is written and before it replaces the old checkpoint.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import time
+
+from gymlab import _jax_setup
+
+_jax_setup.configure()
+
+from gymlab import cli  # noqa: E402
+from gymlab.experiments import _io, backend  # noqa: E402
+
+MODE = os.environ.get("GYMLAB_TEST_MODE", "")
+
+if MODE == "slow":
+    real_batched = backend.batched
+
+    def slow_batched(trainer):
+        batch = real_batched(trainer)
+        run = batch.run_episodes
+
+        def slow_run(carries, n):
+            time.sleep(0.3)
+            return run(carries, n)
+
+        batch.run_episodes = slow_run
+        return batch
+
+    backend.batched = slow_batched
+
+elif MODE == "die-in-save":
+    real_replace = os.replace
+    saves = []
+
+    def replace_then_die(src, dst):
+        if str(dst).endswith("state.safetensors"):
+            saves.append(dst)
+            if len(saves) == 2:
+                os.kill(os.getpid(), signal.SIGKILL)
+        real_replace(src, dst)
+
+    _io.os.replace = replace_then_die
+
+if __name__ == "__main__":
+    cli.main(sys.argv[1:])

@@ -1,0 +1,97 @@
+"""Config resolution: precedence, coercion to the Config field types, and one-line errors."""
+
+from __future__ import annotations
+
+import pytest
+
+from gymlab.errors import GymlabError
+from gymlab.experiments.config import config_differences, parse_set, resolve_config
+
+
+def test_defaults_and_the_resolved_shape(fake):
+    cfg = resolve_config("fake", "CartPole-v0")
+    assert list(cfg) == ["algo", "env", "preset", "runs", "episodes", "seed", "chunk_episodes", "agent"]
+    assert cfg["agent"] == {"lr": 0.1, "epsilon": 0.5, "hidden": [4], "mode": "a", "greedy": True}
+    assert cfg["preset"] == "default"
+
+
+def test_precedence_preset_then_file_then_set(fake, tmp_path):
+    file = tmp_path / "c.yaml"
+    file.write_text("preset: fast\nepisodes: 20\nagent:\n  lr: 0.25\n  epsilon: 0.1\n")
+    cfg = resolve_config("fake", "CartPole-v0", config_file=file, overrides=[("epsilon", "0.9")])
+    assert cfg["preset"] == "fast"
+    assert cfg["episodes"] == 20  # file over preset
+    assert cfg["agent"]["lr"] == 0.25  # file over preset
+    assert cfg["agent"]["epsilon"] == 0.9  # --set over file
+    cfg = resolve_config("fake", "CartPole-v0", preset="fast")
+    assert (cfg["episodes"], cfg["agent"]["lr"]) == (8, 0.5)
+
+
+def test_a_saved_config_file_resolves_to_itself(fake, tmp_path):
+    from gymlab.experiments._io import write_yaml
+
+    cfg = resolve_config("fake", "CartPole-v0", overrides=[("hidden", "8,8"), ("runs", "3")])
+    write_yaml(tmp_path / "config.yaml", cfg)
+    assert resolve_config("fake", "CartPole-v0", config_file=tmp_path / "config.yaml") == cfg
+
+
+@pytest.mark.parametrize(("key", "value", "expected"), [
+    ("lr", "1e-3", 0.001), ("agent.lr", "2", 2.0), ("hidden", "8, 16", [8, 16]), ("greedy", "false", False),
+    ("mode", "b", "b"), ("runs", "1e1", 10), ("seed", "7", 7),
+])
+def test_values_are_coerced_to_the_field_types(fake, key, value, expected):
+    cfg = resolve_config("fake", "CartPole-v0", overrides=[(key, value)])
+    name = key.removeprefix("agent.")
+    assert (cfg["agent"].get(name) if name in cfg["agent"] else cfg[name]) == expected
+
+
+@pytest.mark.parametrize(("overrides", "message"), [
+    ([("episode", "3")], "did you mean 'episodes'"),
+    ([("zzz", "3")], "known keys: runs"),
+    ([("epsilonn", "1")], "did you mean 'epsilon'"),
+    ([("lr", "abc")], "expects a number, got 'abc'"),
+    ([("runs", "2.5")], "whole number"),
+    ([("greedy", "maybe")], "true or false"),
+    ([("lr", "-1")], "lr must be > 0"),
+    ([("epsilon", "1.5")], "epsilon must be in [0, 1]"),
+    ([("runs", "0")], "runs must be >= 1"),
+    ([("episodes", "-3")], "episodes must be >= 1"),
+    ([("mode", "c")], "mode must be one of"),
+])
+def test_bad_values_raise_one_line_errors(fake, overrides, message):
+    with pytest.raises((GymlabError, ValueError)) as info:
+        resolve_config("fake", "CartPole-v0", overrides=overrides)
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_unknown_algorithm_environment_and_preset(fake):
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        resolve_config("ppo", "CartPole-v0")
+    with pytest.raises(ValueError, match="unknown environment"):
+        resolve_config("fake", "MountainCar-v0")
+    with pytest.raises(ValueError, match="unknown preset"):
+        resolve_config("fake", "CartPole-v0", preset="nope")
+
+
+def test_config_file_problems(fake, tmp_path):
+    with pytest.raises(GymlabError, match="config file not found"):
+        resolve_config("fake", "CartPole-v0", config_file=tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("agent: [1,\n  lr: 2\n")
+    with pytest.raises(GymlabError, match=r"malformed YAML in .*bad.yaml at line"):
+        resolve_config("fake", "CartPole-v0", config_file=bad)
+    bad.write_text("- 1\n- 2\n")
+    with pytest.raises(GymlabError, match="must hold a mapping"):
+        resolve_config("fake", "CartPole-v0", config_file=bad)
+    bad.write_text("algo: dqn\n")
+    with pytest.raises(GymlabError, match="is for algo 'dqn', not 'fake'"):
+        resolve_config("fake", "CartPole-v0", config_file=bad)
+
+
+def test_parse_set_and_differences():
+    assert parse_set(["lr=1e-3", " runs = 4 "]) == [("lr", "1e-3"), ("runs", "4")]
+    with pytest.raises(ValueError, match="key=value"):
+        parse_set(["lr"])
+    a = {"runs": 2, "agent": {"lr": 0.1, "hidden": [4]}}
+    assert config_differences(a, {"runs": 2, "agent": {"lr": 0.1, "hidden": (4,)}}) == []
+    assert config_differences(a, {"runs": 3, "agent": {"lr": 0.2, "hidden": [4]}}) == ["agent.lr", "runs"]
