@@ -106,7 +106,8 @@ def figure_plan(experiments: Sequence[Experiment]) -> list[tuple[str, str, list[
         for algo in dict.fromkeys(e.algo for e in group):
             variants = [e for e in group if e.algo == algo]
             if len(variants) > 1:
-                plan.append((_unique(_slug(f"ablation_{algo}_{env}"), taken), f"{display_name(algo)} on {env}: variants",
+                stem = _unique(_slug(f"ablation_{algo}_{env}"), taken)
+                plan.append((stem, f"{display_name(algo)} on {env}: variants",
                              list(zip(difference_labels(variants), variants))))
     return plan
 
