@@ -245,7 +245,7 @@ def _print_presets(rows: list[dict]) -> None:
 
     console = Console()
     for row in rows:
-        t = Table(title=f"{row['algo']} {row['env']} preset {row['name']!r}", title_justify="left")
+        t = Table(title=f"{row['algo']} {row['env']}: preset {row['preset']!r}", title_justify="left")
         for col in ("key", "value", "source"):
             t.add_column(col)
         for key, value in row["values"].items():

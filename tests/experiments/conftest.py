@@ -42,9 +42,9 @@ def fake(monkeypatch) -> FakeWiring:
         if algo != "fake":
             return real_preset(algo, env, name)
         if name in (None, "default"):
-            return {}
+            return "default", {}
         if name == "fast":
-            return {"name": "fast", "lr": 0.5, "episodes": 8}
+            return "fast", {"lr": 0.5, "episodes": 8}
         raise ValueError(f"unknown preset {name!r} for fake on {env}")
 
     monkeypatch.setattr(backend, "get_algo", lambda name: fake_algo if name == "fake" else real_get(name))

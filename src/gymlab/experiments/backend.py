@@ -40,8 +40,12 @@ def make_env(env_id: str) -> tuple[Any, Any]:
     return envs.make(env_id)
 
 
-def get_preset(algo: str, env_id: str, name: str | None) -> dict[str, Any]:
-    """The preset's values as a dict: agent Config fields, optionally experiment keys (runs, ...)."""
+def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str, Any]]:
+    """(the preset's name, its values): agent Config fields, optionally experiment keys (runs, ...).
+
+    `name` None is the presets module's default preset; ValueError for an unknown one.
+    """
+    import dataclasses
     import importlib
 
     try:
@@ -51,10 +55,7 @@ def get_preset(algo: str, env_id: str, name: str | None) -> dict[str, Any]:
             raise
         if name is not None:
             raise ValueError(f"unknown preset {name!r} (no presets are installed)") from None
-        return {}
+        return "default", {}
+    resolved = name or getattr(presets, "DEFAULT_PRESET", "default")
     preset = presets.get_preset(algo, env_id, name)
-    if isinstance(preset, dict):
-        return dict(preset)
-    import dataclasses
-
-    return dataclasses.asdict(preset)
+    return resolved, dict(preset) if isinstance(preset, dict) else dataclasses.asdict(preset)

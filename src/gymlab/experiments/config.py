@@ -44,8 +44,7 @@ def resolve_config(
     file_values = _check_identity(file_values, algo, env, config_file)
     preset = preset if preset is not None else file_values.pop("preset", None)
     file_values.pop("preset", None)
-    preset_values = backend.get_preset(algo, env, preset)
-    preset_name = preset_values.pop("name", None) or preset or "default"
+    preset_name, preset_values = backend.get_preset(algo, env, preset)
 
     hints = typing.get_type_hints(module.Config)
     fields = [f.name for f in dataclasses.fields(module.Config)]

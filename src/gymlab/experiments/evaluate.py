@@ -79,13 +79,13 @@ def evaluate(path: str | Path, episodes: int = 100, seed: int = 0) -> pd.DataFra
     keys = jnp.stack([jax.random.split(jax.random.fold_in(jax.random.PRNGKey(seed), r), episodes) for r in range(runs)])
     stacked = jax.tree.map(lambda *xs: np.stack(xs), *params)
     per_run = jax.vmap(jax.vmap(lengths_returns, in_axes=(None, 0)), in_axes=(0, 0))
-    lengths, returns = jax.device_get(jax.jit(per_run)(stacked, keys))
+    lengths, returns = (np.asarray(a, np.float64) for a in jax.device_get(jax.jit(per_run)(stacked, keys)))
     return pd.DataFrame({
         "run": np.arange(runs),
         "mean_length": lengths.mean(axis=1),
         "std_length": lengths.std(axis=1),
-        "min_length": lengths.min(axis=1),
-        "max_length": lengths.max(axis=1),
+        "min_length": lengths.min(axis=1).astype(np.int64),
+        "max_length": lengths.max(axis=1).astype(np.int64),
         "mean_return": returns.mean(axis=1),
     })
 

@@ -252,7 +252,7 @@ class _Say:
         if not self.quiet:
             from rich.console import Console
 
-            Console(stderr=True, highlight=False).print(message, markup=False)
+            Console(stderr=True, highlight=False).print(message, markup=False, soft_wrap=True)
 
 
 @contextlib.contextmanager

@@ -1,0 +1,79 @@
+"""evaluate, render and the load API on a real trained REINFORCE folder; damaged files are one-line errors."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gymlab.experiments import results
+from gymlab.experiments.evaluate import evaluate
+
+COLUMNS = ["run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite"]
+HAS_RENDER = all(importlib.util.find_spec(m) for m in ("imageio", "pygame"))
+
+
+def test_parquet_loads_in_pandas_with_the_documented_columns(trained_dir):
+    frame = pd.read_parquet(trained_dir / "records.parquet")
+    assert list(frame.columns) == COLUMNS and len(frame) == 12
+    assert frame["finite"].all() and (frame["length"] >= 1).all()
+    assert results.load(trained_dir).records.equals(frame)
+    assert set(results.load_params(trained_dir, 0)) == {"policy", "value"}
+
+
+def test_evaluate_is_greedy_and_reproducible(trained_dir):
+    table = evaluate(trained_dir, episodes=7, seed=3)
+    assert list(table["run"]) == [0, 1]
+    assert ((table["min_length"] >= 1) & (table["max_length"] <= 200)).all()
+    np.testing.assert_array_equal(table["mean_length"], table["mean_return"])  # CartPole: reward 1 a step
+    pd.testing.assert_frame_equal(table, evaluate(trained_dir, episodes=7, seed=3))
+
+
+def test_evaluate_command_table_and_json(cli, trained_dir):
+    code, out, err = cli(["evaluate", trained_dir, "--episodes", "5"])
+    assert code == 0, err
+    assert "mean length" in out and "mean" in out.splitlines()[-2]
+    code, out, _ = cli(["evaluate", trained_dir, "--episodes", "5", "--json"])
+    report = json.loads(out)
+    assert code == 0 and len(report["runs"]) == 2 and report["mean"]["runs"] == 2
+
+
+@pytest.mark.skipif(not HAS_RENDER, reason='render extra missing: pip install "gymlab[render]"')
+def test_render_writes_a_gif_of_the_episode(cli, trained_dir, tmp_path):
+    import imageio.v3 as iio
+
+    code, out, err = cli(["render", trained_dir, "--run", "1", "--out", tmp_path / "run1.gif"])
+    assert code == 0, err
+    frames = iio.imread(tmp_path / "run1.gif", index=None)
+    assert frames.ndim == 4 and frames.shape[1:] == (400, 600, 3) and len(frames) >= 2
+
+
+def test_render_errors(cli, trained_dir, tmp_path, monkeypatch):
+    code, _, err = cli(["render", trained_dir, "--out", tmp_path / "x.avi"])
+    assert code == 2 and "must end in .gif or .mp4" in err
+    code, _, err = cli(["render", trained_dir, "--run", "9", "--out", tmp_path / "x.gif"])
+    assert code == 2 and "run must be in [0, 1]" in err
+    import sys
+
+    monkeypatch.setitem(sys.modules, "pygame", None)  # as if the render extra were not installed
+    code, _, err = cli(["render", trained_dir, "--out", tmp_path / "x.gif"])
+    assert code == 2 and 'pip install "gymlab[render]"' in err and err.count("\n") == 1
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("damaged", ["records.parquet", "params/run_001.safetensors"])
+@pytest.mark.parametrize("command", ["evaluate", "render"])
+def test_a_damaged_file_is_a_one_line_error(cli, trained_dir, tmp_path, damaged, command):
+    folder = tmp_path / "copy"
+    shutil.copytree(trained_dir, folder)
+    data = (folder / damaged).read_bytes()
+    (folder / damaged).write_bytes(data[: len(data) // 2])  # truncated, as by a full disk
+    args = ["evaluate", folder] if command == "evaluate" else ["render", folder, "--run", "1",
+                                                                 "--out", tmp_path / "v.gif"]
+    code, _, err = cli(args)
+    assert code == 2 and err.startswith("error: cannot read") and damaged.split("/")[-1] in err
+    assert err.count("\n") == 1 and "Traceback" not in err
