@@ -82,7 +82,8 @@ class Acrobot(Environment):
         torque = jnp.asarray(action, float_dtype()) - 1.0  # actions 0, 1, 2 -> torque -1, 0, +1
         if params.torque_noise_max > 0:
             noise_max = params.torque_noise_max
-            torque = torque + jax.random.uniform(key, (), float_dtype(), -noise_max, noise_max)
+            noise_key = jax.random.fold_in(key, 1)  # independent of the auto-reset's draw from `key`
+            torque = torque + jax.random.uniform(noise_key, (), float_dtype(), -noise_max, noise_max)
         new = dynamics.acrobot_step(components(state), torque, params, jnp)
         state = EnvState(*new, state.time + 1)
         terminated = dynamics.acrobot_terminated(new, jnp)

@@ -46,6 +46,7 @@ class Environment:
         raise NotImplementedError
 
     def _step(self, key: jax.Array, state: Any, action: jax.Array, params: Any):
+        """Transition; draws only from keys folded from `key` (the reset draws from `key` itself)."""
         raise NotImplementedError
 
     def reset(self, key: jax.Array, params: Any | None = None) -> tuple[jax.Array, Any]:
@@ -64,9 +65,10 @@ class Environment:
         `info["final_obs"]` is the last observation of the step (the true final one when it ended).
         """
         params = self.default_params() if params is None else params
-        key_step, key_reset = jax.random.split(key)
-        obs_step, state_step, reward, terminated, truncated = self._step(key_step, state, action, params)
-        obs_reset, state_reset = self._reset(key_reset, params)
+        # The reset draws from `key` itself (splitting it costs as much as the physics); an env whose
+        # transition is random must fold the key (see Acrobot's torque noise).
+        obs_step, state_step, reward, terminated, truncated = self._step(key, state, action, params)
+        obs_reset, state_reset = self._reset(key, params)
         done = terminated | truncated
         state = jax.tree.map(lambda r, s: jnp.where(done, r, s), state_reset, state_step)
         obs = jnp.where(done, obs_reset, obs_step)
