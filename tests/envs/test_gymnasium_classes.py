@@ -42,7 +42,8 @@ def test_registration_is_idempotent_and_has_the_specs():
     spec = gymnasium.spec("gymlab/CartPole-v0")
     assert (spec.max_episode_steps, spec.reward_threshold) == (200, 195.0)
     assert gymnasium.spec("gymlab/CartPole-v1").max_episode_steps == 500
-    assert (gymnasium.spec("gymlab/Acrobot-v1").max_episode_steps, gymnasium.spec("gymlab/Acrobot-v1").reward_threshold) == (500, -100.0)
+    acrobot = gymnasium.spec("gymlab/Acrobot-v1")
+    assert (acrobot.max_episode_steps, acrobot.reward_threshold) == (500, -100.0)
 
 
 def test_gymlab_does_not_import_gymnasiums_classic_control():

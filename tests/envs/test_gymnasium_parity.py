@@ -198,7 +198,8 @@ def test_jax_env_matches_whole_episodes_in_float64(env_id, policies, episodes):
                 def body(carry, t):
                     obs, state = carry
                     action = policy.jax(obs, t, seq)
-                    obs, state, reward, term, trunc, _ = env.step_env(jax.random.key(0), state, action, params)
+                    out = env.step_env(jax.random.key(0), state, action, params)
+                    obs, state, reward, term, trunc, _ = out
                     return (obs, state), (obs, reward, term, trunc)
 
                 obs = (acrobot if env_id == "Acrobot-v1" else cartpole).observation(state)

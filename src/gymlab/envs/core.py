@@ -1,8 +1,9 @@
 """The pure environment contract: a stateless env object, `EnvParams` and `EnvState` pytrees.
 
 Subclasses write `_reset(key, params)`, `_step(key, state, action, params)`, `default_params` and
-the two sizes; the base class fills in default params and `step` adds the auto-reset. Every method is a pure function of its arguments, so it works under
-`jax.jit`, `jax.vmap` and `lax.scan`.
+the two sizes; the base class fills in default params and `step` adds the auto-reset. Every method is
+a pure function of its arguments, so it works under `jax.jit`, `jax.vmap` and `lax.scan`. Actions are
+not range-checked inside compiled code (the Gymnasium classes check them).
 """
 
 from __future__ import annotations

@@ -70,7 +70,9 @@ class CartPoleEnv(ClassicControlEnv):
     def __init__(self, render_mode: str | None = None, kinematics_integrator: str = "euler"):
         super().__init__(render_mode)
         if kinematics_integrator not in ("euler", "semi-implicit"):
-            raise ValueError(f"kinematics_integrator must be 'euler' or 'semi-implicit', got {kinematics_integrator!r}")
+            raise ValueError(
+                f"kinematics_integrator must be 'euler' or 'semi-implicit', got {kinematics_integrator!r}"
+            )
         self.params = EnvParams(kinematics_integrator=kinematics_integrator)
         p = self.params
         high = np.array([p.x_threshold * 2, np.inf, p.theta_threshold_radians * 2, np.inf], dtype=np.float32)

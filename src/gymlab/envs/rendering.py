@@ -90,7 +90,8 @@ def draw_acrobot(theta1: float, theta2: float, link_lengths: tuple[float, float]
         direction = angle - math.pi / 2  # angle 0 points down
         _polygon(gfxdraw, surface, _rotated_box(length * scale, 0.1 * scale, direction, joint), LINK_COLOUR)
         _disc(gfxdraw, surface, joint, 0.1 * scale, JOINT_COLOUR)
-        joint = (joint[0] + length * scale * math.cos(direction), joint[1] + length * scale * math.sin(direction))
+        reach_px = length * scale
+        joint = (joint[0] + reach_px * math.cos(direction), joint[1] + reach_px * math.sin(direction))
     return pygame.transform.flip(surface, False, True)
 
 
