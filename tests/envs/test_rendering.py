@@ -90,3 +90,8 @@ def test_missing_pygame_names_the_extra(monkeypatch):
     env.step(0)
     with pytest.raises(gymnasium.error.DependencyNotInstalled, match="gymlab"):
         env.render()
+
+
+def test_render_frame_rejects_other_ids():
+    with pytest.raises(ValueError, match="Acrobot-v1"):
+        envs.render_frame("Pendulum-v1", np.zeros(3))

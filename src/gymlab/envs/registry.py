@@ -23,7 +23,9 @@ _GYMNASIUM_ENTRY_POINTS = {
 
 def make(env_id: str, **param_overrides: Any) -> tuple[Environment, Any]:
     """The JAX env and its params for `env_id`; keyword arguments replace fields of the params."""
-    spec = get_spec(env_id)  # ValueError naming the known ids
+    if env_id not in _JAX_ENVS:
+        raise ValueError(f"unknown environment {env_id!r}; known: {', '.join(_JAX_ENVS)}")
+    spec = get_spec(env_id)
     env_cls, params_cls = _JAX_ENVS[env_id]
     fields = {"max_steps_in_episode": spec.max_episode_steps, **param_overrides}
     return env_cls(), params_cls(**fields)

@@ -10,8 +10,6 @@ import math
 
 import numpy as np
 
-from gymlab.envs.specs import get_spec
-
 CARTPOLE_SIZE = (600, 400)  # width, height in pixels
 ACROBOT_SIZE = (500, 500)
 WHITE, BLACK = (255, 255, 255), (0, 0, 0)
@@ -121,7 +119,8 @@ def render_frame(env_id: str, obs_or_state) -> np.ndarray:
     CartPole: 400x600 (x and theta are entries 0 and 2 of both). Acrobot: 500x500, from an `EnvState`,
     a 4-vector (theta1, theta2, ...) or a 6-vector observation (cos/sin of the angles, ...).
     """
-    get_spec(env_id)  # ValueError for unknown ids
+    if env_id not in ("CartPole-v0", "CartPole-v1", "Acrobot-v1"):
+        raise ValueError(f"render_frame draws CartPole-v0, CartPole-v1 and Acrobot-v1, not {env_id!r}")
     a, b = _angles(env_id, obs_or_state)
     surface = draw_cartpole(a, b) if env_id.startswith("CartPole") else draw_acrobot(a, b)
     return surface_to_array(surface)
