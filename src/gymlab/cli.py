@@ -56,6 +56,9 @@ def _user_errors(command):
         except TrainingInterrupted as e:
             _error(str(e))
             raise typer.Exit(EXIT_INTERRUPTED) from None
+        except KeyboardInterrupt:  # before anything was finished (e.g. while compiling)
+            _error("interrupted; nothing new was finished")
+            raise typer.Exit(EXIT_INTERRUPTED) from None
         except (GymlabError, ValueError, OSError) as e:
             _error(str(e) or type(e).__name__)
             raise typer.Exit(EXIT_BAD_INPUT) from None

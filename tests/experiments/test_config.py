@@ -37,7 +37,7 @@ def test_a_saved_config_file_resolves_to_itself(fake, tmp_path):
 
 @pytest.mark.parametrize(("key", "value", "expected"), [
     ("lr", "1e-3", 0.001), ("agent.lr", "2", 2.0), ("hidden", "8, 16", [8, 16]), ("greedy", "false", False),
-    ("mode", "b", "b"), ("runs", "1e1", 10), ("seed", "7", 7),
+    ("hidden", 16, [16]), ("mode", "b", "b"), ("runs", "1e1", 10), ("seed", "7", 7),
 ])
 def test_values_are_coerced_to_the_field_types(fake, key, value, expected):
     cfg = resolve_config("fake", "CartPole-v0", overrides=[(key, value)])

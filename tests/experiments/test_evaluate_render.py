@@ -77,3 +77,15 @@ def test_a_damaged_file_is_a_one_line_error(cli, trained_dir, tmp_path, damaged,
     code, _, err = cli(args)
     assert code == 2 and err.startswith("error: cannot read") and damaged.split("/")[-1] in err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_dqn_records_have_epsilon_and_evaluate(cli, tmp_path):
+    out = tmp_path / "dqn"
+    code, _, err = cli(["train", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "3", "--set", "batch_size=8",
+                        "--set", "memory_size=32", "--quiet", "--out", out])
+    assert code == 0, err
+    frame = pd.read_parquet(out / "records.parquet")
+    assert list(frame.columns) == [*COLUMNS, "epsilon"]
+    assert ((frame["epsilon"] > 0) & (frame["epsilon"] <= 0.9)).all()
+    assert set(results.load_params(out, 1)) == {"q"}
+    assert len(evaluate(out, episodes=2)) == 2

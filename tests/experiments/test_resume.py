@@ -86,3 +86,36 @@ def test_killed_while_saving_a_checkpoint_then_resumed(reference, tmp_path):
     assert not list(out.rglob(".*.tmp"))
     assert_same_results(reference, out)
 
+
+
+def test_uneven_runs_over_devices_resume_bit_identical(tmp_path, monkeypatch):
+    """3 runs on 2 host devices (BatchedTrainer pads): a resumed run still equals an uninterrupted one."""
+    from gymlab.experiments import backend
+    from gymlab.experiments.config import resolve_config
+    from gymlab.experiments.errors import TrainingInterrupted
+    from gymlab.experiments.runner import run_experiment
+
+    config = resolve_config("reinforce", "CartPole-v0",
+                            overrides=[("runs", "3"), ("episodes", "6"), ("chunk_episodes", "2")])
+    run_experiment(config, tmp_path / "reference", progress=False, quiet=True)
+    real_batched, calls = backend.batched, []
+
+    def interrupting(trainer):
+        batch = real_batched(trainer)
+        run = batch.run_episodes
+
+        def run_or_stop(carries, n):
+            calls.append(n)
+            if len(calls) == 2:
+                raise KeyboardInterrupt
+            return run(carries, n)
+
+        batch.run_episodes = run_or_stop
+        return batch
+
+    monkeypatch.setattr(backend, "batched", interrupting)
+    with pytest.raises(TrainingInterrupted):
+        run_experiment(config, tmp_path / "resumed", progress=False, quiet=True)
+    run_experiment(config, tmp_path / "resumed", progress=False, quiet=True)
+    assert len(calls) == 4  # 1 chunk, the interrupted one, then the last 2
+    assert_same_results(tmp_path / "reference", tmp_path / "resumed")

@@ -167,7 +167,7 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     if origin is tuple:
         items = value.split(",") if isinstance(value, str) else value
         if not isinstance(items, (list, tuple)):
-            raise ValueError(f"{key} expects a list, got {value!r}")
+            items = [items]  # a single number for a one-element tuple
         elem = args[0] if args else str
         return tuple(_coerce(key, v.strip() if isinstance(v, str) else v, elem) for v in items)
     if hint is bool:

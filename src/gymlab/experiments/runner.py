@@ -87,8 +87,8 @@ def run_experiment(
         return (state.wall_time_s + time.perf_counter() - session_start,
                 state.compile_time_s + CompileClock.seconds() - compile_start)
 
-    title = f"{exp_config['algo']} {exp_config['env']}: {runs} runs × {episodes} episodes"
-    with _progress_bar(progress and not quiet, title, runs * episodes, runs * state.done) as advance:
+    title = f"{exp_config['algo']} {exp_config['env']}, {runs} runs"
+    with _progress_bar(progress and not quiet, title, episodes, state.done) as advance:
         try:
             while state.done < episodes:
                 n = min(chunk, episodes - state.done)
@@ -98,7 +98,7 @@ def run_experiment(
                     state.chunks.append(chunk_records)
                     state.done += n
                     _save_checkpoint(out, carries, state, *elapsed())
-                advance(runs * n)
+                advance(n)
         except KeyboardInterrupt:
             with _io.deferred_sigint():
                 wall, compile_s = elapsed()
@@ -257,14 +257,14 @@ class _Say:
 
 @contextlib.contextmanager
 def _progress_bar(enabled: bool, title: str, total: int, completed: int):
-    """A rich progress bar on stderr counting run-episodes with ETA; yields advance(k)."""
+    """A rich progress bar on stderr counting the episodes (of every run at once) with ETA; yields advance(k)."""
     if not enabled:
         yield lambda k: None
         return
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("run-episodes"),
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
     with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
         task = bar.add_task(title, total=total, completed=completed)
