@@ -1,0 +1,92 @@
+"""`gymlab reproduce`: the study's four experiments, the ablation that explains them, figures and report.
+
+Layout of the output folder::
+
+    OUT/reinforce-CartPole-v0/ ...          the four study experiments (results folders)
+    OUT/ablations/<algo>-<env>-<variant>/   the ablation variants, fewer runs each
+    OUT/figures/                            the study's figures, comparisons, the ablation figures
+    OUT/report.md, OUT/report.html, OUT/summary.json   gymlab's numbers beside the study's
+
+Every folder is an ordinary results folder, so an interrupted `reproduce` resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import shlex
+import sys
+from pathlib import Path
+
+from gymlab.experiments import config as config_mod
+from gymlab.experiments.runner import run_experiment
+
+
+@dataclasses.dataclass(frozen=True)
+class Planned:
+    """One experiment of the plan: `algo` on `env` with a preset and `--set`-style overrides."""
+
+    algo: str
+    env: str
+    episodes: int
+    preset: str = "study"
+    overrides: tuple[tuple[str, str], ...] = ()
+    label: str = "study"
+
+    @property
+    def folder(self) -> str:
+        return f"{self.algo}-{self.env}" if self.label == "study" else f"{self.algo}-{self.env}-{self.label}"
+
+
+# Episode budgets: the study gives none. Each is long enough for the curves of the runs that learn to
+# flatten (measured with `gymlab train ... --episodes N`; see the README's reproduction section).
+STUDY_PLAN: tuple[Planned, ...] = (
+    Planned("reinforce", "CartPole-v0", 1000),
+    Planned("reinforce", "Acrobot-v1", 1000),
+    Planned("dqn", "CartPole-v0", 500),
+    Planned("dqn", "Acrobot-v1", 300),
+)
+
+# The variants that measurement shows to matter (see the report's ablation section).
+ABLATION_PLAN: tuple[Planned, ...] = (
+    Planned("dqn", "CartPole-v0", 500, overrides=(("gamma", "0.99"),), label="gamma0.99"),
+    Planned("dqn", "CartPole-v0", 500, overrides=(("bootstrap_on_truncation", "false"),), label="no-bootstrap-at-truncation"),
+    Planned("dqn", "CartPole-v0", 500, overrides=(("gamma", "0.99"), ("lr", "0.001"), ("hidden", "128,128")), label="gamma0.99-lr1e-3-wide"),
+    Planned("dqn", "CartPole-v0", 500, preset="tuned", label="tuned"),
+    Planned("reinforce", "Acrobot-v1", 2000, label="2000-episodes"),
+)
+
+
+def _resolve(p: Planned, runs: int, seed: int, episodes: int | None) -> dict:
+    overrides = [*p.overrides, ("runs", str(runs)), ("seed", str(seed)),
+                 ("episodes", str(min(p.episodes, episodes) if episodes else p.episodes))]
+    return config_mod.resolve_config(p.algo, p.env, preset=p.preset, overrides=overrides)
+
+
+def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | None = None,
+         ablations: bool = True) -> list[tuple[Path, dict, bool]]:
+    """(relative folder, resolved config, is_ablation) of every experiment, all validated up front."""
+    items = [(Path(p.folder), _resolve(p, runs, seed, episodes), False) for p in STUDY_PLAN]
+    if ablations and ablation_runs > 0:
+        items += [(Path("ablations") / p.folder, _resolve(p, ablation_runs, seed, episodes), True)
+                  for p in ABLATION_PLAN]
+    return items
+
+
+def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
+              episodes: int | None = None, ablations: bool = True, quiet: bool = False) -> dict[str, Path]:
+    """Run (or resume) every planned experiment under `out`, then draw the figures and write the report."""
+    from gymlab.report.build import write_report
+
+    out = Path(out)
+    items = plan(runs, ablation_runs, seed, episodes, ablations)
+    for i, (folder, exp_config, _) in enumerate(items, 1):
+        if not quiet:
+            print(f"[{i}/{len(items)}] {exp_config['algo']} on {exp_config['env']} "
+                  f"({exp_config['preset']}, {folder}): {exp_config['runs']} runs x {exp_config['episodes']} episodes",
+                  flush=True)
+        run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet)
+    study_dirs = [out / f for f, _, abl in items if not abl]
+    ablation_dirs = [out / f for f, _, abl in items if abl]
+    command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None
+    md, html = write_report(study_dirs, out, ablation_dirs=ablation_dirs, command=command)
+    return {"report_md": md, "report_html": html, "figures": out / "figures"}
