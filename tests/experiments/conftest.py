@@ -13,7 +13,6 @@ import fake_algo  # noqa: E402
 
 from gymlab.experiments import backend  # noqa: E402
 
-HERE = Path(__file__).parent
 
 
 class FakeWiring:

@@ -7,7 +7,7 @@ import json
 import pytest
 import yaml
 
-from test_runner import snapshot
+from exp_helpers import snapshot
 
 FAKE = ["train", "fake", "CartPole-v0", "--runs", "2", "--episodes", "4", "--set", "chunk_episodes=2"]
 

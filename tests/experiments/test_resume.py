@@ -13,8 +13,9 @@ from pathlib import Path
 
 import pytest
 
-from conftest import HERE
-from test_runner import assert_same_results
+from exp_helpers import assert_same_results
+
+HERE = Path(__file__).parent
 
 ARGS = ["train", "reinforce", "CartPole-v0", "--runs", "2", "--episodes", "12", "--set", "chunk_episodes=2", "--quiet"]
 

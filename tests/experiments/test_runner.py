@@ -15,6 +15,8 @@ from gymlab.experiments.config import resolve_config
 from gymlab.experiments.errors import TrainingInterrupted
 from gymlab.experiments.runner import folder_status, run_experiment
 
+from exp_helpers import assert_same_results, snapshot
+
 COLUMNS = ["run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite", "epsilon"]
 
 
@@ -25,22 +27,6 @@ def fake_config(**overrides):
 
 def run(config, out):
     return run_experiment(config, out, progress=False, quiet=True)
-
-
-def snapshot(folder):
-    """Every file's bytes under `folder`, by relative path."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def assert_same_results(a, b):
-    """Records and params bit for bit equal."""
-    ra, rb = results.load(a).records, results.load(b).records
-    pd.testing.assert_frame_equal(ra, rb, check_exact=True)
-    for run_id in range(results.load(a).config["runs"]):
-        pa, pb = results.load_params_flat(a, run_id), results.load_params_flat(b, run_id)
-        assert pa.keys() == pb.keys()
-        for k in pa:
-            assert pa[k].dtype == pb[k].dtype and pa[k].tobytes() == pb[k].tobytes()
 
 
 def test_a_complete_folder_has_the_documented_files(fake, tmp_path):
