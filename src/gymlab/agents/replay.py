@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import jax
 import jax.numpy as jnp
 
@@ -41,6 +43,7 @@ def epsilon_at(step: jax.Array, start: float, end: float, decay: float, schedule
     study's), or a straight line from start to end over `linear_steps` steps ("linear")."""
     step = jnp.asarray(step, jnp.float32)
     if schedule == "exponential":
-        return jnp.maximum(end, start * jnp.power(jnp.float32(decay), step))
+        # exp(step * ln decay) with ln taken in float64: float32(0.999)^t drifts by 1e-5 at t = 1000
+        return jnp.maximum(end, start * jnp.exp(step * jnp.float32(math.log(decay))))
     frac = jnp.minimum(step / linear_steps, 1.0)
     return start + frac * (end - start)

@@ -1,0 +1,135 @@
+"""Named hyperparameter presets per (algorithm, environment), each value with where it comes from.
+
+`study` (the default) is exactly the study's hyperparameters, even where they fail; where the study is
+silent the standard choice is taken and said so. `tuned` is measured in gymlab to solve the task; its
+notes give the command that measured it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+DEFAULT_PRESET = "study"
+STUDY = "the study (000_57967d32df23fedf)"
+TUTORIAL = "PyTorch DQN tutorial (the study's [5])"
+LEARN = "python bench/train.py learn"
+
+# (algo, env, preset) -> {field: (value, source)}; fields not named keep the Config default, whose
+# source is given in _DEFAULT_SOURCES.
+_REINFORCE_STUDY = {
+    "gamma": (1.0, f"{STUDY} §3.1: gamma = 1 always"),
+    "hidden": ((128,), "study silent; one hidden layer of 128 ReLU units, the PyTorch REINFORCE example's width"),
+    "optimizer": ("adam", "study silent; Adam, the standard with the '1e-3 used in many implementations' it cites"),
+    "discount_policy_gradient": (True, "Sutton & Barto §13.4 pseudocode (the study's Figure 3): gamma^t factor"),
+}
+_DQN_STUDY = {
+    "gamma": (1.0, f"{STUDY} §3.2: gamma = 1 always"),
+    "lr": (1e-4, f"{STUDY} §4.3/§4.4: lr = 1e-4"),
+    "batch_size": (128, f"{STUDY} §3.2: mini-batch of 128 (also {TUTORIAL})"),
+    "memory_size": (10_000, f"{TUTORIAL}: ReplayMemory(10000); the study gives no size"),
+    "tau": (0.005, f"{STUDY} §4.3: tau = 0.005, from {TUTORIAL}"),
+    "eps_start": (0.9, f"{STUDY} §4.3: epsilon = 0.9"),
+    "eps_decay": (0.999, f"{STUDY} §4.3: epsilon * 0.999 every time step"),
+    "eps_end": (0.05, f"{STUDY} §4.3: until a value of 0.05"),
+    "eps_schedule": ("exponential", f"{STUDY} §4.3: multiplicative decay per step"),
+    "loss": ("huber", f"{TUTORIAL}: SmoothL1Loss"),
+    "optimizer": ("adamw", f"{TUTORIAL}: optim.AdamW"),
+    "amsgrad": (True, f"{TUTORIAL}: AdamW(amsgrad=True)"),
+    "weight_decay": (0.01, f"{TUTORIAL}: AdamW's default weight_decay 0.01"),
+    "grad_clip": ("value", f"{TUTORIAL}: clip_grad_value_"),
+    "grad_clip_max": (100.0, f"{TUTORIAL}: clip_grad_value_(..., 100)"),
+    "bootstrap_on_truncation": (True, "issue #3: bootstrap through time-limit truncation (the study is silent)"),
+}
+
+_PRESETS: dict[tuple[str, str, str], dict[str, tuple[Any, str]]] = {
+    ("reinforce", "CartPole-v0", "study"): _REINFORCE_STUDY | {
+        "lr_policy": (1e-3, f"{STUDY} §4.1: alpha_theta = 1e-3"),
+        "lr_value": (1e-3, f"{STUDY} §4.1: alpha_w = 1e-3"),
+    },
+    ("reinforce", "Acrobot-v1", "study"): _REINFORCE_STUDY | {
+        "lr_policy": (8e-4, f"{STUDY} §4.2: alpha_theta = 8e-4"),
+        "lr_value": (8e-4, f"{STUDY} §4.2: alpha_w = 8e-4"),
+    },
+    ("dqn", "CartPole-v0", "study"): _DQN_STUDY | {
+        "hidden": ((64, 64), f"{STUDY} §4.3: 64 hidden units, in the tutorial's two hidden layers"),
+    },
+    ("dqn", "Acrobot-v1", "study"): _DQN_STUDY | {
+        "hidden": ((128, 128), f"{STUDY} §4.4: 128 hidden units, in the tutorial's two hidden layers"),
+    },
+}
+
+_DEFAULT_SOURCES = {
+    "learning_starts": f"{TUTORIAL}: learns as soon as the memory holds a batch",
+    "target_update_every": f"{TUTORIAL}: soft update every step",
+    "eps_linear_steps": "unused by the exponential schedule",
+}
+
+
+def _tuned(algo: str, env_id: str, measured: str, changes: dict[str, tuple[Any, str]]) -> None:
+    """Register preset "tuned" for (algo, env_id): the study preset with `changes`; every value's note
+    ends with the measurement `measured`."""
+    study = _PRESETS[algo, env_id, "study"]
+    entries = {k: (v, f"{note}; kept in tuned") for k, (v, note) in study.items()}
+    entries |= {k: (v, f"tuned: {note}") for k, (v, note) in changes.items()}
+    _PRESETS[algo, env_id, "tuned"] = {k: (v, f"{note}; measured: {measured}") for k, (v, note) in entries.items()}
+
+
+_tuned(
+    "reinforce", "CartPole-v0",
+    f"`{LEARN} reinforce CartPole-v0 tuned --runs 20 --episodes 1000`: all 20 runs reach a 100-episode mean "
+    "of >= 195 (first at episodes 427-847), last-100 means 190-200",
+    {},
+)
+_tuned(
+    "dqn", "CartPole-v0",
+    f"`{LEARN} dqn CartPole-v0 tuned --runs 8 --episodes 500`: PROVISIONAL",
+    {
+        "gamma": (0.99, "PERF-NOTES: gamma 0.99 instead of 1 stops Q from growing with the horizon"),
+        "lr": (1e-3, "PERF-NOTES: lr 5e-4 to 1e-3 learns within a few hundred episodes"),
+        "memory_size": (50_000, "a larger memory keeps early, failing transitions in the batch"),
+        "eps_end": (0.0, "exploring at 5% at the end is what makes the study's runs collapse"),
+        "tau": (0.002, "a steadier target"),
+    },
+)
+
+
+def _config_cls(algo: str):
+    from gymlab import agents
+
+    return agents.get(algo).Config
+
+
+def _entries(algo: str, env_id: str, name: str | None) -> dict[str, tuple[Any, str]]:
+    name = name or DEFAULT_PRESET
+    try:
+        return _PRESETS[algo, env_id, name]
+    except KeyError:
+        known = ", ".join("/".join(k) for k in sorted(_PRESETS))
+        raise ValueError(f"no preset {name!r} for {algo} on {env_id}; known: {known}") from None
+
+
+def get_preset(algo: str, env_id: str, name: str | None = None) -> Any:
+    """The agent Config of preset `name` (default "study") for `algo` on `env_id`."""
+    entries = _entries(algo, env_id, name)
+    return _config_cls(algo)(**{k: v for k, (v, _) in entries.items()})
+
+
+def preset_names(algo: str, env_id: str) -> list[str]:
+    """The presets defined for (algo, env_id)."""
+    return sorted(n for a, e, n in _PRESETS if (a, e) == (algo, env_id))
+
+
+def list_presets() -> list[dict[str, Any]]:
+    """Every preset: {"algo", "env", "preset", "values": {field: value}, "sources": {field: note}}, with
+    all Config fields (those the preset does not set say why their default stands)."""
+    rows = []
+    for (algo, env_id, name), entries in sorted(_PRESETS.items()):
+        cfg = get_preset(algo, env_id, name)
+        values = dataclasses.asdict(cfg)
+        sources = {
+            k: entries[k][1] if k in entries else _DEFAULT_SOURCES.get(k, "Config default")
+            for k in values
+        }
+        rows.append({"algo": algo, "env": env_id, "preset": name, "values": values, "sources": sources})
+    return rows

@@ -1,0 +1,79 @@
+"""Configs: frozen, every field documented, one-line validation errors naming the field; agents.get."""
+
+import dataclasses
+
+import pytest
+
+from gymlab import agents
+from gymlab.experiments import presets
+
+
+@pytest.mark.parametrize("name", agents.ALGORITHMS)
+def test_every_field_has_help_and_config_is_frozen(name):
+    cfg = agents.get(name).Config()
+    for f in dataclasses.fields(cfg):
+        assert f.metadata.get("help"), f.name
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.gamma = 0.5
+
+
+@pytest.mark.parametrize(
+    "name, field, value, message",
+    [
+        ("dqn", "lr", -0.001, "lr must be > 0, got -0.001"),
+        ("dqn", "eps_start", 1.5, "eps_start must be in [0, 1], got 1.5"),
+        ("dqn", "eps_end", -0.1, "eps_end must be in [0, 1]"),
+        ("dqn", "batch_size", 20_000, "batch_size must be <= memory_size (10000), got 20000"),
+        ("dqn", "tau", 0.0, "tau must be in (0, 1], got 0.0"),
+        ("dqn", "tau", 1.5, "tau must be in (0, 1]"),
+        ("dqn", "gamma", 1.01, "gamma must be in [0, 1]"),
+        ("dqn", "loss", "l1", "loss must be one of huber, mse"),
+        ("dqn", "hidden", (64, 0), "hidden must be a non-empty tuple of positive ints"),
+        ("reinforce", "lr_policy", 0.0, "lr_policy must be > 0"),
+        ("reinforce", "lr_value", -1e-3, "lr_value must be > 0"),
+        ("reinforce", "optimizer", "rmsprop", "optimizer must be one of adam, sgd"),
+    ],
+)
+def test_validation_names_the_field(name, field, value, message):
+    with pytest.raises(ValueError) as err:
+        agents.get(name).Config(**{field: value})
+    assert message in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_get_unknown_algorithm_lists_known():
+    with pytest.raises(ValueError, match="unknown algorithm 'foo'; known: dqn, reinforce"):
+        agents.get("foo")
+
+
+def test_run_key_is_raw_and_depends_on_seed_and_index_only():
+    k = agents.run_key(3, 7)
+    assert k.dtype == "uint32" and k.shape == (2,)
+    assert (agents.run_key(3, 7) == k).all()
+    assert not (agents.run_key(3, 8) == k).all() and not (agents.run_key(4, 7) == k).all()
+
+
+def test_study_presets_are_the_studys_values():
+    r_cp = presets.get_preset("reinforce", "CartPole-v0")
+    assert (r_cp.gamma, r_cp.lr_policy, r_cp.lr_value) == (1.0, 1e-3, 1e-3)
+    r_ac = presets.get_preset("reinforce", "Acrobot-v1", "study")
+    assert (r_ac.lr_policy, r_ac.lr_value) == (8e-4, 8e-4)
+    for env_id, hidden in (("CartPole-v0", (64, 64)), ("Acrobot-v1", (128, 128))):
+        d = presets.get_preset("dqn", env_id, "study")
+        assert (d.gamma, d.lr, d.batch_size, d.tau, d.memory_size, d.hidden) == (1.0, 1e-4, 128, 0.005, 10_000, hidden)
+        assert (d.eps_start, d.eps_decay, d.eps_end, d.eps_schedule) == (0.9, 0.999, 0.05, "exponential")
+        assert (d.optimizer, d.amsgrad, d.loss, d.grad_clip, d.grad_clip_max) == ("adamw", True, "huber", "value", 100.0)
+
+
+def test_preset_listing_has_a_source_for_every_value():
+    rows = presets.list_presets()
+    assert {(r["algo"], r["env"], r["preset"]) for r in rows} >= {
+        ("reinforce", "CartPole-v0", "study"), ("dqn", "CartPole-v0", "tuned"), ("dqn", "Acrobot-v1", "study")
+    }
+    for row in rows:
+        assert set(row["values"]) == set(row["sources"])
+        assert all(row["sources"].values())
+        if row["preset"] == "tuned":
+            assert any("bench/train.py learn" in s for s in row["sources"].values())
+    with pytest.raises(ValueError, match="no preset 'best' for dqn on CartPole-v0; known:"):
+        presets.get_preset("dqn", "CartPole-v0", "best")

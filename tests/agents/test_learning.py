@@ -1,0 +1,37 @@
+"""Learning on small budgets that fit CI: a few runs, thresholds far above a random policy.
+
+A uniformly random policy keeps CartPole-v0 up for about 22 steps on average.
+"""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from gymlab import agents
+from gymlab.agents import batch
+from gymlab.experiments import presets
+
+pytestmark = pytest.mark.slow
+
+
+def _train(algo, preset, runs, episodes):
+    cfg = presets.get_preset(algo, "CartPole-v0", preset)
+    bt = batch.BatchedTrainer(agents.get(algo).make_trainer(cfg, "CartPole-v0"))
+    keys = jnp.stack([agents.run_key(0, i) for i in range(runs)])
+    _, rec = bt.run_episodes(bt.init(keys), episodes)
+    assert bool(np.asarray(rec["finite"]).all())
+    return np.asarray(rec["length"])
+
+
+def test_reinforce_study_learns_cartpole():
+    lengths = _train("reinforce", "study", runs=4, episodes=400)
+    late = lengths[:, -100:].mean(axis=1)  # episodes 301-400
+    assert late.mean() > 100, late
+    assert late.min() > 50, late
+
+
+def test_dqn_tuned_learns_cartpole():
+    lengths = _train("dqn", "tuned", runs=2, episodes=150)
+    late = lengths[:, -30:].mean(axis=1)  # episodes 121-150
+    assert late.mean() > 100, late
+    assert late.min() > 50, late

@@ -1,0 +1,111 @@
+"""Trainer contract: records, validity flag, resume from a saved carry, independence, batching."""
+
+import io
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from gymlab import agents
+from gymlab.agents import batch, dqn, reinforce
+
+ENV = "CartPole-v0"
+
+
+@pytest.fixture(scope="module", params=["reinforce", "dqn"])
+def trainer(request):
+    return agents.get(request.param).make_trainer(agents.get(request.param).Config(), ENV)
+
+
+def _save_load(carry):
+    """The carry through an npz file, the way the runner stores it: plain numeric arrays only."""
+    leaves, treedef = jax.tree.flatten(carry)
+    assert all(np.asarray(x).dtype.kind in "biuf" for x in leaves)
+    buf = io.BytesIO()
+    np.savez(buf, *[np.asarray(x) for x in leaves])
+    buf.seek(0)
+    loaded = np.load(buf, allow_pickle=False)
+    return jax.tree.unflatten(treedef, [jnp.asarray(loaded[f"arr_{i}"]) for i in range(len(leaves))])
+
+
+def _equal(a, b):
+    return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
+
+
+def test_records_follow_the_contract(trainer):
+    carry, rec = trainer.run_episodes(trainer.init(agents.run_key(0, 0)), 12)
+    expected = {"length": "int32", "return": "float32", "cum_steps": "int32", "loss": "float32",
+                "value_mean": "float32", "finite": "bool"}
+    if isinstance(trainer, dqn.DQNTrainer):
+        expected["epsilon"] = "float32"
+    assert {k: str(v.dtype) for k, v in rec.items()} == expected
+    assert all(v.shape == (12,) for v in rec.values())
+    np.testing.assert_array_equal(rec["cum_steps"], np.cumsum(rec["length"]))
+    np.testing.assert_array_equal(rec["return"], rec["length"])  # CartPole: +1 per step
+    assert int(carry["cum_steps"]) == int(rec["cum_steps"][-1]) and bool(rec["finite"].all())
+    assert np.isfinite(rec["value_mean"]).all()
+    if isinstance(trainer, dqn.DQNTrainer):
+        np.testing.assert_allclose(rec["epsilon"], trainer.config.epsilon(rec["cum_steps"]))
+        learned = rec["cum_steps"] >= 128  # the memory holds a batch: losses from then on
+        assert np.isnan(rec["loss"][~learned]).all() and np.isfinite(rec["loss"][learned]).all()
+    else:
+        assert np.isfinite(rec["loss"]).all()
+
+
+def test_non_finite_parameters_are_flagged_and_stay_flagged(trainer):
+    carry = trainer.init(agents.run_key(0, 0))
+    name = "policy" if isinstance(trainer, reinforce.ReinforceTrainer) else "online"
+    carry[name]["layer_0"]["w"] = carry[name]["layer_0"]["w"].at[0, 0].set(jnp.nan)
+    carry, rec = trainer.run_episodes(carry, 3)
+    assert not rec["finite"].any()
+    carry[name] = jax.tree.map(jnp.nan_to_num, carry[name])
+    _, rec = trainer.run_episodes(carry, 2)
+    assert not rec["finite"].any()
+
+
+def test_resume_from_saved_carry_is_bit_identical(trainer):
+    carry = trainer.init(agents.run_key(1, 0))
+    c1, r1 = trainer.run_episodes(carry, 6)
+    c2, r2 = trainer.run_episodes(c1, 6)
+    d1, s1 = trainer.run_episodes(_save_load(carry), 6)
+    d2, s2 = trainer.run_episodes(_save_load(d1), 6)
+    assert _equal((r1, r2, c2), (s1, s2, d2))
+
+
+def test_runs_are_independent(trainer):
+    a, b = trainer.init(agents.run_key(0, 0)), trainer.init(agents.run_key(0, 1))
+    assert not _equal(trainer.policy_params(a), trainer.policy_params(b))
+    _, ra = trainer.run_episodes(a, 10)
+    _, rb = trainer.run_episodes(b, 10)
+    assert not np.array_equal(ra["length"], rb["length"])
+
+
+def test_same_run_same_bits_in_any_batch(trainer):
+    # 4 runs over 2 devices; 1 and 3 runs are padded (to 2 per device under vmap)
+    keys = jnp.stack([agents.run_key(7, i) for i in range(4)])
+    bt = batch.BatchedTrainer(trainer)
+    c4, r4 = bt.run_episodes(bt.init(keys), 8)
+    in_batch = jax.tree.map(lambda x: x[3], (c4, r4))
+    for sel in ([3], [2, 0, 3]):
+        c, r = bt.run_episodes(bt.init(keys[jnp.array(sel)]), 8)
+        assert _equal(jax.tree.map(lambda x: x[sel.index(3)], (c, r)), in_batch)
+    alone_c, alone_r = trainer.run_episodes(trainer.init(keys[3]), 8)
+    if trainer.batch_mode == "map":
+        assert _equal((alone_c, alone_r), in_batch)  # lax.map: the very same program per run
+    else:
+        # vmap batches the matmuls, which changes float rounding against the unbatched program:
+        # episodes agree, parameters to float32 rounding (documented in agents/batch.py).
+        np.testing.assert_array_equal(alone_r["length"], in_batch[1]["length"])
+        for x, y in zip(jax.tree.leaves(alone_c["policy"]), jax.tree.leaves(in_batch[0]["policy"])):
+            np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-6)
+
+
+def test_make_train_and_greedy_action(trainer):
+    algo = agents.get("dqn" if isinstance(trainer, dqn.DQNTrainer) else "reinforce")
+    params, rec = algo.make_train(trainer.config, ENV, 4)(agents.run_key(0, 0))
+    assert rec["length"].shape == (4,)
+    obs = jnp.zeros((5, 4))
+    actions = trainer.greedy_action(params, obs)
+    assert actions.shape == (5,) and set(np.asarray(actions).tolist()) <= {0, 1}
+    assert trainer.greedy_action(params, obs[0]).shape == ()
