@@ -82,9 +82,9 @@ def _root(
 
 def _emit_json(obj: Any) -> None:
     """`obj` as JSON on stdout (NaN and infinities as null)."""
-    from gymlab.experiments._io import _json_safe
+    from gymlab.experiments._io import json_safe
 
-    typer.echo(json.dumps(_json_safe(obj), indent=2))
+    typer.echo(json.dumps(json_safe(obj), indent=2))
 
 
 @app.command()
