@@ -18,6 +18,7 @@ compiled path (a step that does both counts as terminated).
 from __future__ import annotations
 
 import dataclasses
+import types
 from typing import Any
 
 import jax
@@ -248,3 +249,25 @@ def make_trainer(config: Any, env_id: str) -> _HostTrainer:
     except KeyError:
         raise TypeError(f"expected dqn.Config or reinforce.Config, got {type(config).__qualname__}") from None
     return cls(config, env_id)
+
+
+def algorithm(module: types.ModuleType) -> types.SimpleNamespace:
+    """The algorithm `module` (agents.get(name)) with a make_trainer that also takes gymnasium:<id>."""
+
+    def any_make_trainer(config: Any, env_id: str) -> base.Trainer:
+        return make_trainer(config, env_id) if is_gymnasium(env_id) else module.make_trainer(config, env_id)
+
+    def any_make_train(config: Any, env_id: str, num_episodes: int):
+        return any_make_trainer(config, env_id).make_train(num_episodes)
+
+    return types.SimpleNamespace(Config=module.Config, make_trainer=any_make_trainer, make_train=any_make_train,
+                                 __name__=module.__name__)
+
+
+def preset_env(env_id: str) -> str | None:
+    """The gymlab id whose presets apply to `env_id`: itself, the id behind gymnasium:<id> when gymlab
+    has it, else None (a Gymnasium env gymlab has no preset for: the Config defaults)."""
+    from gymlab.envs.specs import SPECS
+
+    name = env_id.removeprefix(GYMNASIUM_PREFIX)
+    return name if name in SPECS else None
