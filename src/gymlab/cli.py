@@ -192,9 +192,28 @@ def presets(
     _print_presets(rows)
 
 
-# The plot and report commands of gymlab.report are added here (by the lead):
-#     from gymlab.report.commands import register as _register_report
-#     _register_report(app)
+@app.command()
+@_user_errors
+def reproduce(
+    out: Annotated[Path, typer.Option(help="Folder for all experiments, figures and the report; "
+                                           "rerunning the same command on it resumes.")] = Path("results"),
+    runs: Annotated[int, typer.Option(min=1, help="Runs per study experiment.")] = 20,
+    ablation_runs: Annotated[int, typer.Option(min=0, help="Runs per ablation variant (0: no ablation).")] = 5,
+    episodes: Annotated[int | None, typer.Option(min=1, help="Cap every episode budget (for a quick look).")] = None,
+    seed: Annotated[int, typer.Option(min=0, help="Experiment seed; run i uses (S, i).")] = 0,
+    quiet: Quiet = False,
+) -> None:
+    """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
+    from gymlab.experiments.reproduce import reproduce as run_reproduction
+
+    made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
+                            ablations=ablation_runs > 0, quiet=quiet)
+    typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
+
+
+from gymlab.report.commands import register as _register_report  # noqa: E402  (plot, report)
+
+_register_report(app)
 
 
 def _config_env(path: Path) -> str:
