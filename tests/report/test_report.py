@@ -67,8 +67,8 @@ def test_ablation_names_the_variant_whose_ci_has_the_study_number(folders, make_
                       records=constant([120, 130, 125, 128], episodes=150))
     md, page = write_report([base], tmp_path / "with", ablation_dirs=[near, ("too fast", far)])
     text = md.read_text()
-    assert "lies inside the 95% CI of: agent.lr=0.002." in text
-    assert "| too fast | far |" in text and "| baseline (agent.lr=0.001) |" in text
+    assert "lies inside the 95% CI of: lr=0.002." in text
+    assert "| too fast | far |" in text and "| baseline (study preset) |" in text
     assert page.read_text().count("data:image/png;base64,") == 2
     md, _ = write_report([base], tmp_path / "without", ablation_dirs=[far])
     assert "none does" in md.read_text()

@@ -16,7 +16,8 @@ from pathlib import Path
 from gymlab.errors import GymlabError
 from gymlab.experiments import stats
 from gymlab.plots.figures import draw_curves, plot_experiments
-from gymlab.plots.folders import Experiment, difference_labels, display_name, load_experiment, load_experiments
+from gymlab.plots.folders import (Experiment, config_differences, difference_labels, display_name, load_experiment,
+                                  load_experiments)
 from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown
 from gymlab.report.study import CONCLUSION, SOURCE, study_result
 
@@ -130,6 +131,15 @@ def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[di
     return blocks, results
 
 
+_NOT_A_VARIANT = ("runs", "seed", "chunk_episodes")
+
+
+def _change_label(base: Experiment, exp: Experiment) -> str:
+    """"gamma=0.99, lr=0.001": what `exp`'s config changes relative to `base` (runs and seed aside)."""
+    change = config_differences([base.config, exp.config], ignore=_NOT_A_VARIANT)[1]
+    return ", ".join(f"{k.removeprefix('agent.')}={v}" for k, v in change.items()) or exp.path.name
+
+
 def _ablation_groups(items: Sequence[AblationItem], baselines: Sequence[Experiment]):
     """[(algo, env, [(label, experiment, is_baseline)])] with labels from config differences if not given."""
     loaded = [(it[0], load_experiment(it[1])) if isinstance(it, tuple) else (None, load_experiment(it))
@@ -138,10 +148,13 @@ def _ablation_groups(items: Sequence[AblationItem], baselines: Sequence[Experime
     for key in dict.fromkeys((e.algo, e.env) for _, e in loaded):
         members = [(lab, e) for lab, e in loaded if (e.algo, e.env) == key]
         base = next((b for b in baselines if (b.algo, b.env) == key), None)
-        exps = ([base] if base else []) + [e for _, e in members]
-        auto = difference_labels(exps)
-        labelled = [(f"baseline ({auto[0]})", base, True)] if base else []
-        labelled += [(lab or auto[i + bool(base)], e, False) for i, (lab, e) in enumerate(members)]
+        if base is None:
+            auto = difference_labels([e for _, e in members], ignore=_NOT_A_VARIANT)
+            labelled = []
+        else:  # a variant is named by what it changes relative to the baseline
+            auto = [_change_label(base, e) for _, e in members]
+            labelled = [(f"baseline ({base.config.get('preset') or 'study'} preset)", base, True)]
+        labelled += [(lab or auto[i], e, False) for i, (lab, e) in enumerate(members)]
         groups.append((key[0], key[1], labelled))
     return groups
 
