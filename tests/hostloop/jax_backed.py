@@ -20,8 +20,9 @@ ID = "hostloop-test/JaxCartPole-v0"
 class JaxBackedEnv(gymnasium.Env):
     """gymlab's JAX `env_id` behind the Gymnasium API; `reset(seed=s)` resets with key seed_to_key(s)."""
 
-    def __init__(self, env_id: str = "CartPole-v0"):
-        self.jax_env, self.params = envs.make(env_id)
+    def __init__(self, env_id: str = "CartPole-v0", max_steps: int | None = None):
+        overrides = {} if max_steps is None else {"max_steps_in_episode": max_steps}
+        self.jax_env, self.params = envs.make(env_id, **overrides)
         shape = self.jax_env.observation_shape
         self.observation_space = spaces.Box(-np.inf, np.inf, shape, np.float32)
         self.action_space = spaces.Discrete(self.jax_env.num_actions)
