@@ -1,0 +1,78 @@
+"""`gymlab reproduce` end to end at a tiny scale, then `plot` and `report` on the folders it saved."""
+
+import json
+
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from gymlab.cli import app
+from gymlab.experiments.reproduce import ABLATION_PLAN, STUDY_PLAN
+
+STUDY_NUMBERS = ("197.564", "93.395", "198.7285", "95.1725")
+
+
+@pytest.fixture(scope="module")
+def reproduced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduce")
+    result = CliRunner().invoke(app, ["reproduce", "--out", str(out), "--runs", "2", "--ablation-runs", "1",
+                                      "--episodes", "4", "--quiet"])
+    assert result.exit_code == 0, result.output
+    return out
+
+
+def test_every_experiment_folder_is_complete(reproduced):
+    folders = [reproduced / p.folder for p in STUDY_PLAN] + [reproduced / "ablations" / p.folder for p in ABLATION_PLAN]
+    for folder in folders:
+        meta = json.loads((folder / "metadata.json").read_text())
+        assert meta["status"] == "complete", folder
+        records = pd.read_parquet(folder / "records.parquet")
+        runs = 1 if folder.parent.name == "ablations" else 2
+        assert sorted(records["run"].unique()) == list(range(runs))
+        assert (records.groupby("run")["episode"].count() == 4).all()
+        assert (folder / "params" / "run_000.safetensors").is_file()
+        assert not (folder / "checkpoint").exists()
+
+
+def test_figures_and_both_reports(reproduced):
+    figures = reproduced / "figures"
+    for p in STUDY_PLAN:  # (a) and (b) of each experiment, as PNG and PDF
+        assert list(figures.glob(f"curves_{p.algo}_{p.env}_*.png")) and list(figures.glob(f"curves_{p.algo}_{p.env}_*.pdf"))
+    for env in ("CartPole-v0", "Acrobot-v1"):
+        assert (figures / f"compare_{env}.png").is_file() and (figures / f"compare_{env}.pdf").is_file()
+    assert list(figures.glob("ablation_*.png"))
+    md = (reproduced / "report.md").read_text()
+    html = (reproduced / "report.html").read_text()
+    for number in STUDY_NUMBERS:
+        assert number in md and number in html
+    assert "## Ablation" in md and "gamma=0.99" in md
+    assert "gymlab reproduce" in md or "Reproduce" in md
+    assert 'src="http' not in html and "data:image/png;base64," in html
+    summary = json.loads((reproduced / "summary.json").read_text())
+    assert len(summary["experiments"]) == 4
+
+
+def test_rerun_is_a_no_op_that_keeps_the_results(reproduced):
+    records = reproduced / STUDY_PLAN[0].folder / "records.parquet"
+    before = records.read_bytes()
+    result = CliRunner().invoke(app, ["reproduce", "--out", str(reproduced), "--runs", "2", "--ablation-runs", "1",
+                                      "--episodes", "4", "--quiet"])
+    assert result.exit_code == 0, result.output
+    assert records.read_bytes() == before
+
+
+def test_a_different_plan_on_the_same_folder_is_refused(reproduced):
+    result = CliRunner().invoke(app, ["reproduce", "--out", str(reproduced), "--runs", "3", "--episodes", "4",
+                                      "--quiet"])
+    assert result.exit_code == 2
+    assert result.output.strip().startswith("error:") and len(result.output.strip().splitlines()) == 1
+
+
+def test_plot_and_report_on_saved_folders(reproduced, tmp_path):
+    dirs = [str(reproduced / p.folder) for p in STUDY_PLAN]
+    one = CliRunner().invoke(app, ["plot", dirs[0], "--out", str(tmp_path / "one")])
+    assert one.exit_code == 0, one.output
+    assert list((tmp_path / "one").glob("*.png"))
+    several = CliRunner().invoke(app, ["report", *dirs, "--out", str(tmp_path / "rep")])
+    assert several.exit_code == 0, several.output
+    assert (tmp_path / "rep" / "report.html").is_file()
