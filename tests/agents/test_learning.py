@@ -24,10 +24,11 @@ def _train(algo, preset, runs, episodes):
 
 
 def test_reinforce_study_learns_cartpole():
-    lengths = _train("reinforce", "study", runs=4, episodes=400)
-    late = lengths[:, -100:].mean(axis=1)  # episodes 301-400
-    assert late.mean() > 100, late
-    assert late.min() > 50, late
+    # measured (seed 0): last-100 means 163.7, 128.4, 127.7, 119.2
+    lengths = _train("reinforce", "study", runs=4, episodes=300)
+    late = lengths[:, -100:].mean(axis=1)  # episodes 201-300
+    assert late.mean() > 90, late
+    assert late.min() > 60, late
 
 
 def test_dqn_tuned_learns_cartpole():

@@ -9,11 +9,12 @@ import optax
 
 
 def make_optimizer(
-    name: str, lr: float, *, amsgrad: bool = False, weight_decay: float = 0.0, clip: str = "none",
+    name: str, lr: float, *, lr_end: float = 0.0, lr_decay_updates: int = 0, amsgrad: bool = False, weight_decay: float = 0.0, clip: str = "none",
     clip_max: float = 0.0,
 ) -> optax.GradientTransformation:
     """An optax optimizer: "adam", "adamw" (PyTorch's decoupled weight decay) or "sgd", with
-    optional per-element value clipping ("value", PyTorch clip_grad_value_) or global-norm clipping."""
+    optional per-element value clipping ("value", PyTorch clip_grad_value_) or global-norm clipping,
+    and optionally lr falling linearly to `lr_end` over `lr_decay_updates` updates."""
     steps = []
     if clip == "value":
         steps.append(optax.clip(clip_max))
@@ -25,7 +26,11 @@ def make_optimizer(
         steps.append(optax.scale_by_amsgrad() if amsgrad else optax.scale_by_adam())
         if name == "adamw":
             steps.append(optax.add_decayed_weights(weight_decay))
-    steps.append(optax.scale(-lr))
+    if lr_decay_updates > 0:
+        schedule = optax.linear_schedule(lr, lr_end, lr_decay_updates)
+        steps.append(optax.scale_by_schedule(lambda count: -schedule(count)))
+    else:
+        steps.append(optax.scale(-lr))
     return optax.chain(*steps)
 
 

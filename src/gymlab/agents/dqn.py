@@ -24,6 +24,8 @@ class Config:
 
     gamma: float = hp(1.0, "discount factor gamma in [0, 1] (the study uses 1)")
     lr: float = hp(1e-4, "learning rate of the Q-network optimizer")
+    lr_decay_updates: int = hp(0, "updates over which lr falls linearly to lr_end (0: constant lr)")
+    lr_end: float = hp(0.0, "final learning rate of the linear decay (with lr_decay_updates > 0)")
     hidden: tuple[int, ...] = hp((64, 64), "hidden layer widths of the Q-network")
     batch_size: int = hp(128, "transitions per sampled mini-batch; one gradient step per env step")
     memory_size: int = hp(10_000, "capacity of the circular replay memory")
@@ -41,6 +43,7 @@ class Config:
     weight_decay: float = hp(0.01, "adamw decoupled weight decay (PyTorch's default 0.01)")
     grad_clip: str = hp("value", "gradient clipping: value (per element, the tutorial's), norm (global) or none")
     grad_clip_max: float = hp(100.0, "bound of the gradient clipping")
+    double_q: bool = hp(False, "Double DQN (van Hasselt 2016): the online net picks a', the target net values it")
     bootstrap_on_truncation: bool = hp(
         True, "bootstrap from Q(s') at time-limit truncation (only true termination stops it); False: stop at both"
     )
@@ -48,6 +51,8 @@ class Config:
     def __post_init__(self):
         common.check_unit("gamma", self.gamma)
         common.check_positive("lr", self.lr)
+        common.require(self.lr_decay_updates >= 0, f"lr_decay_updates must be >= 0, got {self.lr_decay_updates}")
+        common.require(0 <= self.lr_end <= self.lr, f"lr_end must be in [0, lr], got {self.lr_end!r}")
         common.check_hidden("hidden", self.hidden)
         common.check_positive("batch_size", self.batch_size)
         common.check_positive("memory_size", self.memory_size)
@@ -77,12 +82,13 @@ class Config:
 
 
 def update_flops(config: Config, obs_dim: int, num_actions: int) -> int:
-    """Matmul FLOPs of one DQN update: forward of the online and target nets on the batch, and the
-    backward pass of the online net (weight grads of every layer, input grads of all but the first)."""
+    """Matmul FLOPs of one DQN update: forward of the online and target nets on the batch (and of the
+    online net on s' for double_q), and the backward pass of the online net (weight grads of every
+    layer, input grads of all but the first)."""
     sizes = (obs_dim, *config.hidden, num_actions)
     fwd = networks.mlp_matmul_flops(sizes, config.batch_size)
     first = networks.mlp_matmul_flops(sizes[:2], config.batch_size)
-    return fwd + fwd + fwd + (fwd - first)
+    return (4 if config.double_q else 3) * fwd + (fwd - first)
 
 
 class DQNTrainer(base.Trainer):
@@ -97,7 +103,7 @@ class DQNTrainer(base.Trainer):
         self.sizes = (self.obs_dim, *c.hidden, self.num_actions)
         self.learn_from = max(c.batch_size, c.learning_starts)
         self.optimizer = base.make_optimizer(
-            c.optimizer, c.lr, amsgrad=c.amsgrad, weight_decay=c.weight_decay, clip=c.grad_clip,
+            c.optimizer, c.lr, lr_end=c.lr_end, lr_decay_updates=c.lr_decay_updates, amsgrad=c.amsgrad, weight_decay=c.weight_decay, clip=c.grad_clip,
             clip_max=c.grad_clip_max,
         )
 
@@ -125,7 +131,12 @@ class DQNTrainer(base.Trainer):
         c = self.config
         q = networks.mlp_apply(online, batch["obs"])
         q_sa = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
-        q_next = jnp.max(networks.mlp_apply(target, batch["next_obs"]), axis=1)
+        q_next_all = networks.mlp_apply(target, batch["next_obs"])
+        if c.double_q:
+            pick = jnp.argmax(networks.mlp_apply(online, batch["next_obs"]), axis=1)
+            q_next = jnp.take_along_axis(q_next_all, pick[:, None], axis=1)[:, 0]
+        else:
+            q_next = jnp.max(q_next_all, axis=1)
         y = losses.td_target(
             batch["reward"], q_next, batch["terminated"], batch["truncated"], c.gamma, c.bootstrap_on_truncation
         )
@@ -172,9 +183,15 @@ class DQNTrainer(base.Trainer):
             key, k_step, k_learn = jax.random.split(carry["key"], 3)
             carry, (reward, done, q_sa) = self.env_step(dict(carry, key=key), k_step)
             learning = carry["memory"]["size"] >= self.learn_from
-            carry, loss = lax.cond(
-                learning, self.learn, lambda cr, _: (cr, jnp.zeros((), jnp.float32)), carry, k_learn
-            )
+            # Only the networks go through the cond, so the memory is never copied between branches.
+            nets = {k: carry[k] for k in ("online", "target", "opt_state")}
+
+            def learn(nets, key):
+                new, loss = self.learn(dict(carry, **nets), key)
+                return {k: new[k] for k in nets}, loss
+
+            nets, loss = lax.cond(learning, learn, lambda n, _: (n, jnp.zeros((), jnp.float32)), nets, k_learn)
+            carry = dict(carry, **nets)
             finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
             ep = carry["ep"]
             ep = {

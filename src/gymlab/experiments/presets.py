@@ -26,6 +26,8 @@ _REINFORCE_STUDY = {
 _DQN_STUDY = {
     "gamma": (1.0, f"{STUDY} §3.2: gamma = 1 always"),
     "lr": (1e-4, f"{STUDY} §4.3/§4.4: lr = 1e-4"),
+    "lr_decay_updates": (0, f"{STUDY} §4.3 and {TUTORIAL}: a constant learning rate"),
+    "lr_end": (0.0, "unused with a constant learning rate"),
     "batch_size": (128, f"{STUDY} §3.2: mini-batch of 128 (also {TUTORIAL})"),
     "memory_size": (10_000, f"{TUTORIAL}: ReplayMemory(10000); the study gives no size"),
     "tau": (0.005, f"{STUDY} §4.3: tau = 0.005, from {TUTORIAL}"),
@@ -39,6 +41,7 @@ _DQN_STUDY = {
     "weight_decay": (0.01, f"{TUTORIAL}: AdamW's default weight_decay 0.01"),
     "grad_clip": ("value", f"{TUTORIAL}: clip_grad_value_"),
     "grad_clip_max": (100.0, f"{TUTORIAL}: clip_grad_value_(..., 100)"),
+    "double_q": (False, f"{TUTORIAL}: plain DQN target max_a Q'(s', a)"),
     "bootstrap_on_truncation": (True, "issue #3: bootstrap through time-limit truncation (the study is silent)"),
 }
 
