@@ -1,7 +1,5 @@
 """Host-loop training on real Gymnasium envs: seeded and independent runs, exact resume, learning."""
 
-import io
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -10,6 +8,7 @@ import pytest
 from conftest import keys, tree_equal
 from gymlab import agents
 from gymlab.agents import hostloop
+from gymlab.experiments import _io, _trees
 
 ENV = "gymnasium:CartPole-v0"
 pytestmark = pytest.mark.filterwarnings("ignore:.*CartPole-v0 is out of date")
@@ -21,21 +20,16 @@ def host(request):
     return hostloop.make_trainer(cfg, ENV).batched()
 
 
-def _through_npz(carry):
-    """The carry as the runner stores it: plain numeric arrays, no pickle."""
-    leaves, treedef = jax.tree.flatten(carry)
-    assert all(np.asarray(x).dtype.kind in "biuf" for x in leaves)
-    buf = io.BytesIO()
-    np.savez(buf, *[np.asarray(x) for x in leaves])
-    buf.seek(0)
-    loaded = np.load(buf, allow_pickle=False)
-    return jax.tree.unflatten(treedef, [jnp.asarray(loaded[f"arr_{i}"]) for i in range(len(leaves))])
+def _through_a_checkpoint(carry, path):
+    """The carry written and read back the way the runner's checkpoint does (safetensors)."""
+    _io.write_arrays(path, _trees.flatten(jax.device_get(carry)))
+    return jax.tree.map(jnp.asarray, _trees.restore_like(carry, _io.read_arrays(path)[0], str(path)))
 
 
-def test_chunks_and_a_saved_carry_resume_bit_identically(host):
+def test_chunks_and_a_saved_carry_resume_bit_identically(host, tmp_path):
     whole, rec = host.run_episodes(host.init(keys(0, 1)), 6)
     part, first = host.run_episodes(host.init(keys(0, 1)), 2)
-    part, second = host.run_episodes(_through_npz(part), 4)
+    part, second = host.run_episodes(_through_a_checkpoint(part, tmp_path / "state.safetensors"), 4)
     assert tree_equal(whole, part)
     for k in rec:
         np.testing.assert_array_equal(rec[k], np.concatenate([first[k], second[k]], axis=1), err_msg=k)

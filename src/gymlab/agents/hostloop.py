@@ -125,6 +125,7 @@ class _HostTrainer(base.Trainer):
         self.env, self.env_params = _ResetKeyEnv(self.obs_dim), _Params(self.info.max_steps_in_episode)
         self.init = jax.jit(self._init)
         self.greedy_action = jax.jit(self._greedy)
+        self._single = None  # the batched loop behind the one-run `run_episodes`
 
     def make_env(self) -> Any:
         """A fresh Gymnasium env of this trainer's id."""
@@ -136,8 +137,10 @@ class _HostTrainer(base.Trainer):
 
     def run_episodes(self, carry: dict, n: int) -> tuple[dict, dict]:
         """ONE run's next n episodes (the batched loop with one run)."""
+        if self._single is None:
+            self._single = self.batched()
         one = jax.tree.map(lambda x: x[None], carry)
-        carries, records = self.batched().run_episodes(one, n)
+        carries, records = self._single.run_episodes(one, n)
         return jax.tree.map(lambda x: x[0], carries), jax.tree.map(lambda x: x[0], records)
 
     def make_train(self, num_episodes: int):

@@ -1,6 +1,6 @@
 """The validation experiment: one preset trained on gymlab's compiled env and on the real Gymnasium env.
 
-    gymlab validate reinforce --env Acrobot-v1 --runs 6 --episodes 300
+    gymlab validate reinforce --env Acrobot-v1 --runs 8 --episodes 500
 
 trains `ALGO` with the same resolved config (preset, runs, episodes, seed, chunks) on gymlab's compiled
 `ENV` and, through the host loop, on `gymnasium:ENV`, into OUT/compiled and OUT/gymnasium (ordinary
@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
+import typer
 
 from gymlab.envs.specs import GYMNASIUM_PREFIX
 
@@ -25,8 +26,8 @@ ALPHA = 0.05
 
 
 def validate(
-    algo: str = "reinforce", env_id: str = "Acrobot-v1", preset: str = "study", runs: int = 6,
-    episodes: int = 300, seed: int = 0, chunk_episodes: int = 50, out: str | Path | None = None,
+    algo: str = "reinforce", env_id: str = "Acrobot-v1", preset: str = "study", runs: int = 8,
+    episodes: int = 500, seed: int = 0, chunk_episodes: int = 50, out: str | Path | None = None,
     quiet: bool = True,
 ) -> dict[str, Any]:
     """Train both sides (or resume / reuse complete folders) and compare them; the validation.json dict."""
@@ -66,7 +67,7 @@ def compare_folders(compiled_dir: Path, host_dir: Path) -> dict[str, Any]:
     verdict = (f"{'agree' if agree else 'differ'}: converged length p = {p_conv:.3g}, episodes to solve "
                f"p = {solve['p_two_sided']:.3g} (two-sided Mann-Whitney, {n} runs a side), difference of "
                f"converged means {np.mean(conv['compiled']) - np.mean(conv['gymnasium']):.1f} "
-               f"[{diff_ci[0]:.1f}, {diff_ci[1]:.1f}]; compiled is {ratio:.1f}x faster than the host loop")
+               f"[{diff_ci[0]:.1f}, {diff_ci[1]:.1f}]; the host loop took {ratio:.1f}x the compiled training time")
     return stats._jsonable({
         "algo": sides["compiled"].config["algo"], "env": sides["compiled"].config["env"],
         "preset": sides["compiled"].config["preset"], "runs": n,
@@ -130,10 +131,8 @@ def _routed():
         backend.get_algo, backend.batched = saved
 
 
-def register(app: Any) -> None:
+def register(app: typer.Typer) -> None:
     """Add the `validate` command to the typer `app`."""
-    import typer
-
     from gymlab.cli import _emit_json, _user_errors
 
     @app.command("validate")
@@ -142,8 +141,8 @@ def register(app: Any) -> None:
         algo: Annotated[str, typer.Argument(help="Algorithm: reinforce or dqn.")] = "reinforce",
         env: Annotated[str, typer.Option(help="A gymlab env id; its gymnasium: twin is the other side.")] = "Acrobot-v1",
         preset: Annotated[str, typer.Option(help="Preset of both sides.")] = "study",
-        runs: Annotated[int, typer.Option(min=2, help="Runs per side.")] = 6,
-        episodes: Annotated[int, typer.Option(min=1, help="Episodes per run.")] = 300,
+        runs: Annotated[int, typer.Option(min=2, help="Runs per side.")] = 8,
+        episodes: Annotated[int, typer.Option(min=1, help="Episodes per run.")] = 500,
         seed: Annotated[int, typer.Option(min=0, help="Experiment seed of both sides.")] = 0,
         out: Annotated[Path | None, typer.Option(help="Folder (default results/validate-ALGO-ENV-PRESET).")] = None,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
