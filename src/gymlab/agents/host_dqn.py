@@ -48,7 +48,15 @@ class DQNHostLoop(HostLoop):
         carry = dict(carry, key=key, memory=replay.memory_add(carry["memory"], transition),
                      cum_steps=carry["cum_steps"] + 1)
         learning = carry["memory"]["size"] >= t.learn_from
-        carry, loss = lax.cond(learning, t.learn, lambda cr, _: (cr, jnp.zeros((), jnp.float32)), carry, k_learn)
+        # As the compiled loop: only the networks go through the cond (the memory is not copied).
+        nets = {k: carry[k] for k in ("online", "target", "opt_state")}
+
+        def learn(nets, key):
+            new, loss = t.learn(dict(carry, **nets), key)
+            return {k: new[k] for k in nets}, loss
+
+        nets, loss = lax.cond(learning, learn, lambda n, _: (n, jnp.zeros((), jnp.float32)), nets, k_learn)
+        carry = dict(carry, **nets)
         finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
         ep = carry["ep"]
         ep = {"length": ep["length"] + 1, "return": ep["return"] + reward, "loss_sum": ep["loss_sum"] + loss,
