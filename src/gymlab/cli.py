@@ -91,7 +91,7 @@ def _emit_json(obj: Any) -> None:
 @_user_errors
 def train(
     algo: Annotated[str, typer.Argument(help="Algorithm: reinforce or dqn.", show_default=False)],
-    env: Annotated[str, typer.Argument(help="Environment id: CartPole-v0, CartPole-v1 or Acrobot-v1.",
+    env: Annotated[str, typer.Argument(help="Environment id: CartPole-v0, CartPole-v1, Acrobot-v1, or gymnasium:<id> (any Gymnasium env with a Box observation and Discrete actions, stepped in a host loop).",
                                        show_default=False)],
     preset: Annotated[str | None, typer.Option(help="Named preset of values (see `gymlab presets`).")] = None,
     config: Annotated[Path | None, typer.Option("--config", metavar="FILE.yaml",
@@ -211,9 +211,11 @@ def reproduce(
     typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
 
 
+from gymlab.experiments.validate import register as _register_validate  # noqa: E402
 from gymlab.report.commands import register as _register_report  # noqa: E402  (plot, report)
 
 _register_report(app)
+_register_validate(app)
 
 
 def _config_env(path: Path) -> str:

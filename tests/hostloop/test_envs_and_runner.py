@@ -59,7 +59,8 @@ def test_bad_ids_and_configs():
         hostloop.make_trainer(object(), "gymnasium:CartPole-v0")
     assert hostloop.preset_env("gymnasium:Acrobot-v1") == "Acrobot-v1"
     assert hostloop.preset_env("gymnasium:MountainCar-v0") is None
-    assert hostloop.algorithm(agents.get("dqn")).make_trainer.__call__  # a module-like facade
+    routed = agents.get("dqn").make_trainer(agents.get("dqn").Config(), "gymnasium:CartPole-v0")
+    assert hasattr(routed, "batched")  # agents.get(...).make_trainer sends gymnasium:<id> to the host loop
 
 
 def _exp(episodes=4, chunk=2):
@@ -69,25 +70,24 @@ def _exp(episodes=4, chunk=2):
 
 
 def test_the_runner_trains_resumes_bit_identically_and_writes_the_usual_folder(tmp_path, monkeypatch):
-    with validate._routed():
-        runner.run_experiment(_exp(), tmp_path / "whole", progress=False, quiet=True)
-        # interrupt after the first chunk, then resume with the same command
-        from gymlab.agents.host_reinforce import ReinforceHostLoop
+    runner.run_experiment(_exp(), tmp_path / "whole", progress=False, quiet=True)
+    # interrupt after the first chunk, then resume with the same command
+    from gymlab.agents.host_reinforce import ReinforceHostLoop
 
-        calls = {"n": 0}
-        original = ReinforceHostLoop.run_episodes
+    calls = {"n": 0}
+    original = ReinforceHostLoop.run_episodes
 
-        def flaky(self, carries, n):
-            calls["n"] += 1
-            if calls["n"] == 2:
-                raise KeyboardInterrupt
-            return original(self, carries, n)
+    def flaky(self, carries, n):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return original(self, carries, n)
 
-        monkeypatch.setattr(ReinforceHostLoop, "run_episodes", flaky)
-        with pytest.raises(errors.TrainingInterrupted):
-            runner.run_experiment(_exp(), tmp_path / "resumed", progress=False, quiet=True)
-        assert runner.folder_status(tmp_path / "resumed") == "partial"
+    monkeypatch.setattr(ReinforceHostLoop, "run_episodes", flaky)
+    with pytest.raises(errors.TrainingInterrupted):
         runner.run_experiment(_exp(), tmp_path / "resumed", progress=False, quiet=True)
+    assert runner.folder_status(tmp_path / "resumed") == "partial"
+    runner.run_experiment(_exp(), tmp_path / "resumed", progress=False, quiet=True)
     whole, resumed = (pd.read_parquet(tmp_path / d / "records.parquet") for d in ("whole", "resumed"))
     assert len(whole) == 8 and whole.equals(resumed)
     for d in ("whole", "resumed"):

@@ -84,6 +84,10 @@ def algorithm_module(config_cls, trainer_cls):
     def make_trainer(config, env_id: str) -> Trainer:
         if not isinstance(config, config_cls):
             raise TypeError(f"expected {config_cls.__qualname__}, got {type(config).__qualname__}")
+        if env_id.startswith("gymnasium:"):  # a real Gymnasium env: the same agent in a host loop
+            from gymlab.agents import hostloop
+
+            return hostloop.make_trainer(config, env_id)
         return trainer_cls(config, env_id)
 
     def make_train(config, env_id: str, num_episodes: int):

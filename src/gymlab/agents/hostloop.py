@@ -18,7 +18,7 @@ compiled path (a step that does both counts as terminated).
 from __future__ import annotations
 
 import dataclasses
-import types
+import warnings
 from typing import Any
 
 import jax
@@ -70,7 +70,9 @@ def make_env(name: str) -> Any:
     import gymlab.envs  # noqa: F401  (registers gymlab/<id> with Gymnasium)
 
     try:
-        return gymnasium.make(name)
+        with warnings.catch_warnings():  # the study asks for CartPole-v0 on purpose: no "out of date" notice
+            warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
+            return gymnasium.make(name)
     except (gymnasium.error.Error, ImportError, ModuleNotFoundError) as e:
         raise UnsupportedEnvironment(f"cannot make Gymnasium environment {name!r}: {str(e).splitlines()[0]}") from None
 
@@ -252,19 +254,6 @@ def make_trainer(config: Any, env_id: str) -> _HostTrainer:
     except KeyError:
         raise TypeError(f"expected dqn.Config or reinforce.Config, got {type(config).__qualname__}") from None
     return cls(config, env_id)
-
-
-def algorithm(module: types.ModuleType) -> types.SimpleNamespace:
-    """The algorithm `module` (agents.get(name)) with a make_trainer that also takes gymnasium:<id>."""
-
-    def any_make_trainer(config: Any, env_id: str) -> base.Trainer:
-        return make_trainer(config, env_id) if is_gymnasium(env_id) else module.make_trainer(config, env_id)
-
-    def any_make_train(config: Any, env_id: str, num_episodes: int):
-        return any_make_trainer(config, env_id).make_train(num_episodes)
-
-    return types.SimpleNamespace(Config=module.Config, make_trainer=any_make_trainer, make_train=any_make_train,
-                                 __name__=module.__name__)
 
 
 def preset_env(env_id: str) -> str | None:

@@ -21,6 +21,8 @@ def batched(trainer: Any) -> Any:
     """All runs of `trainer` at once: `.init(keys)`, `.run_episodes(carries, n)`."""
     from gymlab.agents.batch import BatchedTrainer
 
+    if hasattr(trainer, "batched"):  # the host loop of a gymnasium:<id> environment batches itself
+        return trainer.batched()
     return BatchedTrainer(trainer)
 
 
@@ -48,6 +50,15 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
     import dataclasses
     import importlib
 
+    from gymlab.agents import hostloop
+
+    if hostloop.is_gymnasium(env_id):  # gymnasium:Acrobot-v1 takes gymlab's Acrobot-v1 presets
+        base_id = hostloop.preset_env(env_id)
+        if base_id is None:
+            if name is not None:
+                raise ValueError(f"no presets for {env_id}; set values with --set or --config")
+            return "default", {}
+        env_id = base_id
     try:
         presets = importlib.import_module("gymlab.experiments.presets")
     except ModuleNotFoundError as e:  # presets are optional until they land: the Config defaults

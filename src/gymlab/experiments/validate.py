@@ -12,7 +12,6 @@ tests on both, a bootstrap CI of the difference of converged means, a verdict, a
 
 from __future__ import annotations
 
-import contextlib
 import math
 from pathlib import Path
 from typing import Annotated, Any
@@ -38,9 +37,8 @@ def validate(
     overrides = [("runs", runs), ("episodes", episodes), ("seed", seed), ("chunk_episodes", chunk_episodes)]
     compiled = resolve_config(algo, env_id, preset=preset, overrides=[(k, str(v)) for k, v in overrides])
     host = dict(compiled, env=GYMNASIUM_PREFIX + env_id)  # the same agent values, field for field
-    with _routed():
-        for cfg, name in ((compiled, "compiled"), (host, "gymnasium")):
-            runner.run_experiment(cfg, out / name, progress=not quiet, quiet=quiet)
+    for cfg, name in ((compiled, "compiled"), (host, "gymnasium")):
+        runner.run_experiment(cfg, out / name, progress=not quiet, quiet=quiet)
     report = compare_folders(out / "compiled", out / "gymnasium")
     report["command"] = (f"gymlab validate {algo} --env {env_id} --preset {preset} --runs {runs} "
                          f"--episodes {episodes} --seed {seed} --out {out}")
@@ -110,25 +108,6 @@ def _speed(res: Any) -> dict[str, float]:
     steps = float(res.records["length"].sum())
     return {"wall_s": wall, "compile_s": compile_s, "train_s": train, "env_steps": steps,
             "steps_per_s": steps / train}
-
-
-@contextlib.contextmanager
-def _routed():
-    """Until experiments.backend routes gymnasium:<id> itself (SUPPORTS_GYMNASIUM), do it here."""
-    from gymlab.experiments import backend
-
-    if getattr(backend, "SUPPORTS_GYMNASIUM", False):
-        yield
-        return
-    from gymlab.agents import hostloop
-
-    saved = backend.get_algo, backend.batched
-    backend.get_algo = lambda name: hostloop.algorithm(saved[0](name))
-    backend.batched = lambda trainer: trainer.batched() if hasattr(trainer, "batched") else saved[1](trainer)
-    try:
-        yield
-    finally:
-        backend.get_algo, backend.batched = saved
 
 
 def register(app: typer.Typer) -> None:
