@@ -108,3 +108,17 @@ def test_validate_reports_both_sides_and_the_speed_ratio(tmp_path):
     assert saved["speed_ratio_host_over_compiled"] > 0
     assert saved["verdict"].startswith(("agree", "differ")) and isinstance(saved["agree"], bool)
     assert "gymlab validate reinforce --env CartPole-v0" in saved["command"]
+
+
+def test_evaluate_and_render_a_gymnasium_folder(tmp_path):
+    from gymlab.experiments import evaluate, render
+
+    runner.run_experiment(_exp(episodes=2, chunk=2), tmp_path / "run", progress=False, quiet=True)
+    table = evaluate.evaluate(tmp_path / "run", episodes=3, seed=1)
+    assert list(table["run"]) == [0, 1]
+    assert ((table["min_length"] >= 1) & (table["max_length"] <= 200)).all()
+    assert table.equals(evaluate.evaluate(tmp_path / "run", episodes=3, seed=1))  # greedy + seeded: repeatable
+    pytest.importorskip("pygame")
+    pytest.importorskip("imageio")
+    frames = render.render(tmp_path / "run", tmp_path / "ep.gif", run=1)
+    assert frames >= 2 and (tmp_path / "ep.gif").stat().st_size > 0

@@ -63,8 +63,8 @@ class EnvInfo:
     max_steps_in_episode: int
 
 
-def make_env(name: str) -> Any:
-    """`gymnasium.make(name)`; UnsupportedEnvironment (one line) if it cannot be made."""
+def make_env(name: str, **kwargs: Any) -> Any:
+    """`gymnasium.make(name, **kwargs)`; UnsupportedEnvironment (one line) if it cannot be made."""
     import gymnasium
 
     import gymlab.envs  # noqa: F401  (registers gymlab/<id> with Gymnasium)
@@ -72,7 +72,7 @@ def make_env(name: str) -> Any:
     try:
         with warnings.catch_warnings():  # the study asks for CartPole-v0 on purpose: no "out of date" notice
             warnings.filterwarnings("ignore", message=".*is out of date", category=DeprecationWarning)
-            return gymnasium.make(name)
+            return gymnasium.make(name, **kwargs)
     except (gymnasium.error.Error, ImportError, ModuleNotFoundError) as e:
         raise UnsupportedEnvironment(f"cannot make Gymnasium environment {name!r}: {str(e).splitlines()[0]}") from None
 
@@ -129,9 +129,9 @@ class _HostTrainer(base.Trainer):
         self.greedy_action = jax.jit(self._greedy)
         self._single = None  # the batched loop behind the one-run `run_episodes`
 
-    def make_env(self) -> Any:
-        """A fresh Gymnasium env of this trainer's id."""
-        return make_env(self.info.id)
+    def make_env(self, **kwargs: Any) -> Any:
+        """A fresh Gymnasium env of this trainer's id (kwargs to gymnasium.make, e.g. render_mode)."""
+        return make_env(self.info.id, **kwargs)
 
     def batched(self, devices=None) -> Any:
         """The batched host loop over runs: `.init(keys)`, `.run_episodes(carries, n)`."""

@@ -69,6 +69,11 @@ def evaluate(path: str | Path, episodes: int = 100, seed: int = 0) -> pd.DataFra
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     trainer, params, config = load_policy(path)
+    if hasattr(trainer, "make_env"):  # gymnasium:<id>: a real Gymnasium env, stepped in a host loop
+        from gymlab.experiments import host_eval
+
+        lengths, returns = host_eval.lengths_returns(trainer, params, episodes, seed)
+        return _table(lengths, returns)
     episode = episode_fn(trainer, config["env"])
 
     def lengths_returns(p, key):
@@ -80,8 +85,13 @@ def evaluate(path: str | Path, episodes: int = 100, seed: int = 0) -> pd.DataFra
     stacked = jax.tree.map(lambda *xs: np.stack(xs), *params)
     per_run = jax.vmap(jax.vmap(lengths_returns, in_axes=(None, 0)), in_axes=(0, 0))
     lengths, returns = (np.asarray(a, np.float64) for a in jax.device_get(jax.jit(per_run)(stacked, keys)))
+    return _table(lengths, returns)
+
+
+def _table(lengths: np.ndarray, returns: np.ndarray) -> pd.DataFrame:
+    """The per-run table of greedy episode lengths and returns, arrays [runs, episodes]."""
     return pd.DataFrame({
-        "run": np.arange(runs),
+        "run": np.arange(len(lengths)),
         "mean_length": lengths.mean(axis=1),
         "std_length": lengths.std(axis=1),
         "min_length": lengths.min(axis=1).astype(np.int64),
@@ -90,11 +100,11 @@ def evaluate(path: str | Path, episodes: int = 100, seed: int = 0) -> pd.DataFra
     })
 
 
-def rollout_states(path: str | Path, run: int, seed: int = 0) -> tuple[str, list[Any]]:
+def rollout_states(path: str | Path, run: int, seed: int = 0, policy: tuple | None = None) -> tuple[str, list[Any]]:
     """(env id, the JAX states of one greedy episode of `run`, first to last)."""
     import jax
 
-    trainer, params, config = load_policy(path)
+    trainer, params, config = policy or load_policy(path)
     if not 0 <= run < len(params):
         raise ValueError(f"run must be in [0, {len(params) - 1}], got {run}")
     key = jax.random.fold_in(jax.random.PRNGKey(seed), run)

@@ -36,10 +36,20 @@ def render(path: str | Path, out_file: str | Path, run: int = 0, seed: int = 0, 
     import imageio.v3 as iio
 
     from gymlab.envs.rendering import render_frame
-    from gymlab.experiments.evaluate import rollout_states
+    from gymlab.experiments.evaluate import load_policy, rollout_states
 
-    env_id, states = rollout_states(path, run, seed)
-    frames = [render_frame(env_id, s) for s in states]
+    policy = trainer, params, config = load_policy(path)
+    env_id = config["env"]
+    if hasattr(trainer, "make_env"):  # gymnasium:<id>: the Gymnasium env's own rgb_array frames
+        from gymlab.experiments import host_eval
+
+        if not 0 <= run < len(params):
+            raise ValueError(f"run must be in [0, {len(params) - 1}], got {run}")
+        frames = host_eval.frames(trainer, params[run], run, seed)
+        env_id = env_id.removeprefix("gymnasium:")
+    else:
+        env_id, states = rollout_states(path, run, seed, policy)
+        frames = [render_frame(env_id, s) for s in states]
     fps = fps or next((v for k, v in DEFAULT_FPS.items() if env_id.startswith(k)), 30)
     options = {"duration": 1000 / fps, "loop": 0} if suffix == ".gif" else {"fps": fps}
     out_file.parent.mkdir(parents=True, exist_ok=True)
