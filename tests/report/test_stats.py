@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gymlab.envs.specs import get_spec
+from gymlab.envs.specs import EnvSpec, get_spec
 from gymlab.experiments import stats
 
 CARTPOLE, ACROBOT = get_spec("CartPole-v0"), get_spec("Acrobot-v1")
@@ -128,3 +128,13 @@ def test_compare_uses_the_direction_of_the_env():
     assert stats.compare(results(short), results(long))["prob_improvement_converged"] == 0.0
     with pytest.raises(ValueError, match="different environments"):
         stats.compare(results(short), results(long, "Acrobot-v1"))
+
+
+def test_episodes_to_solve_reads_the_specs_metric_column():
+    # lengths never meet 150, returns reach 150 from episode 3 on: a return-metric spec solves at 4 (1-based)
+    records = pd.DataFrame({"run": 0, "episode": range(6), "length": [10] * 6,
+                            "return": [0.0, 0.0, 0.0, 150.0, 150.0, 150.0]})
+    by_return = EnvSpec("gymnasium:X", 500, 150.0, 150.0, "max", metric="return")
+    assert stats.episodes_to_solve(records, by_return, window=1).tolist() == [4.0]
+    by_length = EnvSpec("gymnasium:X", 500, 150.0, 150.0, "max", metric="length")
+    assert np.isnan(stats.episodes_to_solve(records, by_length, window=1).iloc[0])

@@ -82,8 +82,9 @@ def first_solved_episode(lengths: np.ndarray, spec: EnvSpec, window: int = WINDO
 
 
 def episodes_to_solve(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW) -> pd.Series:
-    """`first_solved_episode` of each run (NaN: never solved), indexed by run."""
-    per_run = _sorted(records).groupby("run", sort=True)["length"]
+    """`first_solved_episode` of each run (NaN: never solved), indexed by run; on the spec's metric
+    column (the length for gymlab's envs, the return for a Gymnasium env with a reward threshold)."""
+    per_run = _sorted(records).groupby("run", sort=True)[spec.metric]
     return per_run.apply(lambda s: first_solved_episode(s.to_numpy(), spec, window)).astype(float).rename(
         "episodes_to_solve"
     )
