@@ -66,7 +66,7 @@ def _keys(runs: int) -> jax.Array:
     return jnp.stack([agents.run_key(0, i) for i in range(runs)])
 
 
-def dqn_speed(runs: int, mode: str, episodes: int = 10) -> float:
+def dqn_speed(runs: int, mode: str, episodes: int = 30) -> float:
     """Seconds per run-step (one env step + one update) of DQN, study preset, CartPole-v0."""
     trainer = dqn.make_trainer(presets.get_preset("dqn", "CartPole-v0", "study"), "CartPole-v0")
     bt = batch.BatchedTrainer(trainer, batch_mode=mode)

@@ -32,6 +32,7 @@ def test_reinforce_study_learns_cartpole():
 
 
 def test_dqn_tuned_learns_cartpole():
+    # measured (seed 0): last-30 means 128.8, 141.5
     lengths = _train("dqn", "tuned", runs=2, episodes=150)
     late = lengths[:, -30:].mean(axis=1)  # episodes 121-150
     assert late.mean() > 100, late

@@ -86,13 +86,20 @@ _tuned(
 )
 _tuned(
     "dqn", "CartPole-v0",
-    f"`{LEARN} dqn CartPole-v0 tuned --runs 8 --episodes 500`: PROVISIONAL",
+    f"`{LEARN} dqn CartPole-v0 tuned --runs 16 --episodes 500` (seed 0): all 16 runs reach a 100-episode "
+    "mean >= 195 (first at episodes 227-451); last-100 mean 175.7, 12/16 runs >= 195, 2 runs collapse late "
+    "(32.9, 9.6): DQN on CartPole stays fragile",
     {
-        "gamma": (0.99, "PERF-NOTES: gamma 0.99 instead of 1 stops Q from growing with the horizon"),
+        "gamma": (0.99, "PERF-NOTES: gamma 0.99 instead of 1 bounds Q (<= 100) instead of letting it grow"),
         "lr": (1e-3, "PERF-NOTES: lr 5e-4 to 1e-3 learns within a few hundred episodes"),
-        "memory_size": (50_000, "a larger memory keeps early, failing transitions in the batch"),
-        "eps_end": (0.0, "exploring at 5% at the end is what makes the study's runs collapse"),
-        "tau": (0.002, "a steadier target"),
+        "lr_decay_updates": (50_000, "lr falls linearly to 0 over 50k updates: without it runs that solve "
+                             "later collapse as Q overshoots 1/(1-gamma) (measured; constant lr: 2-4/8 solved)"),
+        "lr_end": (0.0, "see lr_decay_updates; lr_end 1e-5 still let 1-2 of 8 runs collapse"),
+        "hidden": ((128, 128), "the PyTorch tutorial's width; with 64 units 2 of 16 runs stalled (seeds 0 and 1)"),
+        "memory_size": (100_000, "larger than a run's steps: early failures stay in the memory"),
+        "eps_end": (0.01, "exploring at 5% at the end is what makes the study's runs collapse"),
+        "eps_decay": (0.9995, "slower decay (floor after ~9k steps): with 0.999, 2 of 16 runs (seeds 0, 1) "
+                      "never reached the goal"),
     },
 )
 
