@@ -42,7 +42,6 @@ class Trainer:
     """
 
     batch_mode: str = "vmap"
-    record_keys: tuple[str, ...] = ()
 
     def __init__(self, config: Any, env_id: str):
         from gymlab import envs

@@ -125,11 +125,6 @@ def get_preset(algo: str, env_id: str, name: str | None = None) -> Any:
     return _config_cls(algo)(**{k: v for k, (v, _) in entries.items()})
 
 
-def preset_names(algo: str, env_id: str) -> list[str]:
-    """The presets defined for (algo, env_id)."""
-    return sorted(n for a, e, n in _PRESETS if (a, e) == (algo, env_id))
-
-
 def list_presets() -> list[dict[str, Any]]:
     """Every preset: {"algo", "env", "preset", "values": {field: value}, "sources": {field: note}}, with
     all Config fields (those the preset does not set say why their default stands)."""
