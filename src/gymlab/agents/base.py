@@ -42,6 +42,7 @@ class Trainer:
     """
 
     batch_mode: str = "vmap"
+    record_keys: tuple[str, ...] = ()  # the keys of the per-episode records
 
     def __init__(self, config: Any, env_id: str):
         from gymlab import envs

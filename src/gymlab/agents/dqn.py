@@ -95,6 +95,7 @@ class DQNTrainer(base.Trainer):
     """One run of DQN; `run_episodes` is a while_loop of (env step + update) until n episodes end."""
 
     batch_mode = "map"  # bench/train.py speed, 20 runs: lax.map 77.6 vs vmap 136.6 us per run-step
+    record_keys = (*common.RECORD_DTYPES, "epsilon")
 
     def __init__(self, config: Config, env_id: str):
         super().__init__(config, env_id)

@@ -45,6 +45,7 @@ class ReinforceTrainer(base.Trainer):
     """One run of REINFORCE with baseline; `run_episodes` scans one episode per iteration."""
 
     batch_mode = "vmap"  # bench/train.py speed, 20 runs: vmap 0.22 vs lax.map 0.41 ms per run-episode
+    record_keys = tuple(common.RECORD_DTYPES)
 
     def __init__(self, config: Config, env_id: str):
         super().__init__(config, env_id)
