@@ -37,22 +37,30 @@ class Planned:
         return f"{self.algo}-{self.env}" if self.label == "study" else f"{self.algo}-{self.env}-{self.label}"
 
 
-# Episode budgets: the study gives none. Each is long enough for the curves of the runs that learn to
-# flatten (measured with `gymlab train ... --episodes N`; see the README's reproduction section).
+# Episode budgets: the study gives none. Each is long enough for the mean curve to flatten, measured
+# with `gymlab train ALGO ENV --runs 20 --episodes N` (README, "The reproduction"): REINFORCE CartPole
+# levels off near 195 by episode ~800; REINFORCE Acrobot keeps improving to ~2000 (one run in twenty
+# never reaches the goal); DQN Acrobot levels off near 107 by ~250; DQN CartPole (study preset)
+# collapses once epsilon reaches its floor, then creeps up (its longer budget is an ablation variant).
 STUDY_PLAN: tuple[Planned, ...] = (
     Planned("reinforce", "CartPole-v0", 1000),
-    Planned("reinforce", "Acrobot-v1", 1000),
+    Planned("reinforce", "Acrobot-v1", 2000),
     Planned("dqn", "CartPole-v0", 500),
     Planned("dqn", "Acrobot-v1", 300),
 )
 
-# The variants that measurement shows to matter (see the report's ablation section).
+# The variants that measurement shows to matter, each against its study experiment: for DQN on
+# CartPole, the discount, bootstrapping at the time limit, the step size and width, the budget, and the
+# measured `tuned` preset; for REINFORCE on Acrobot, the budget.
 ABLATION_PLAN: tuple[Planned, ...] = (
     Planned("dqn", "CartPole-v0", 500, overrides=(("gamma", "0.99"),), label="gamma0.99"),
-    Planned("dqn", "CartPole-v0", 500, overrides=(("bootstrap_on_truncation", "false"),), label="no-bootstrap-at-truncation"),
-    Planned("dqn", "CartPole-v0", 500, overrides=(("gamma", "0.99"), ("lr", "0.001"), ("hidden", "128,128")), label="gamma0.99-lr1e-3-wide"),
+    Planned("dqn", "CartPole-v0", 500, overrides=(("bootstrap_on_truncation", "false"),),
+            label="no-bootstrap-at-truncation"),
+    Planned("dqn", "CartPole-v0", 500, overrides=(("gamma", "0.99"), ("lr", "0.001"), ("hidden", "128,128")),
+            label="gamma0.99-lr1e-3-wide"),
+    Planned("dqn", "CartPole-v0", 1500, label="1500-episodes"),
     Planned("dqn", "CartPole-v0", 500, preset="tuned", label="tuned"),
-    Planned("reinforce", "Acrobot-v1", 2000, label="2000-episodes"),
+    Planned("reinforce", "Acrobot-v1", 4000, label="4000-episodes"),
 )
 
 
