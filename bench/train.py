@@ -86,8 +86,8 @@ def dqn_reference(steps: int = 300) -> float:
 
     @jax.jit
     def one_step(carry):
-        key, k_step, k_learn = jax.random.split(carry["key"], 3)
-        carry, _ = trainer.env_step(dict(carry, key=key), k_step)
+        key, k_act, k_env, k_learn = trainer.step_keys(carry["key"])
+        carry, _ = trainer.env_step(dict(carry, key=key), k_act, k_env)
         return trainer.learn(carry, k_learn)[0]
 
     carry = jax.block_until_ready(one_step(carry))

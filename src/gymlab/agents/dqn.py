@@ -155,64 +155,80 @@ class DQNTrainer(base.Trainer):
         target = jax.tree.map(lambda s, t: jnp.where(due, s, t), soft, carry["target"])
         return dict(carry, online=online, target=target, opt_state=opt_state), loss
 
-    def env_step(self, carry, key):
+    def step_keys(self, key):
+        """(next carry key, act key, env key, learn key) of one loop iteration, from ONE split: the
+        compiled loop and the host loop (host_dqn.py) both draw their keys here."""
+        key, k_act, k_env, k_learn = jax.random.split(key, 4)
+        return key, k_act, k_env, k_learn
+
+    def act(self, online, obs, cum_steps, k_act):
+        """(epsilon-greedy action, Q(obs)) after `cum_steps` env steps; one uniform draw of two numbers
+        decides explore-or-not and picks the random action."""
+        u = jax.random.uniform(k_act, (2,))
+        q = networks.mlp_apply(online, obs)
+        random_action = jnp.minimum((u[1] * self.num_actions).astype(jnp.int32), self.num_actions - 1)
+        explore = u[0] < self.config.epsilon(cum_steps)
+        return jnp.where(explore, random_action, jnp.argmax(q)).astype(jnp.int32), q
+
+    def env_step(self, carry, k_act, k_env):
         """Act epsilon-greedily, step the env, store the transition; returns (carry, step outputs)."""
-        k_explore, k_random, k_env = jax.random.split(key, 3)
-        eps = self.config.epsilon(carry["cum_steps"])
-        q = networks.mlp_apply(carry["online"], carry["obs"])
-        random_action = jax.random.randint(k_random, (), 0, self.num_actions)
-        explore = jax.random.uniform(k_explore) < eps
-        action = jnp.where(explore, random_action, jnp.argmax(q)).astype(jnp.int32)
+        action, q = self.act(carry["online"], carry["obs"], carry["cum_steps"], k_act)
         obs, env_state, reward, terminated, truncated, info = self.env.step(
             k_env, carry["env_state"], action, self.env_params
         )
-        transition = {
-            "obs": carry["obs"], "action": action, "reward": reward, "next_obs": info["final_obs"],
-            "terminated": terminated, "truncated": truncated,
-        }
-        memory = replay.memory_add(carry["memory"], transition)
-        carry = dict(carry, memory=memory, env_state=env_state, obs=obs.astype(jnp.float32),
-                     cum_steps=carry["cum_steps"] + 1)
+        carry = self.store(carry, carry["obs"], action, reward, info["final_obs"], terminated, truncated)
+        carry = dict(carry, env_state=env_state, obs=obs.astype(jnp.float32))
         return carry, (reward, jnp.logical_or(terminated, truncated), q[action])
 
-    def _run(self, carry, n):
-        c = self.config
+    def store(self, carry, obs, action, reward, next_obs, terminated, truncated):
+        """`carry` with the transition in its memory and one more env step counted."""
+        transition = {"obs": obs, "action": action, "reward": reward, "next_obs": next_obs,
+                      "terminated": terminated, "truncated": truncated}
+        return dict(carry, memory=replay.memory_add(carry["memory"], transition), cum_steps=carry["cum_steps"] + 1)
 
+    def learn_and_record(self, carry, k_learn, reward, done, q_sa):
+        """The rest of a loop iteration after the transition is stored (shared with the host loop): one
+        update once the memory is large enough, the episode's running sums; returns (carry, row)."""
+        c = self.config
+        learning = carry["memory"]["size"] >= self.learn_from
+        # Only the networks go through the cond, so the memory is never copied between branches.
+        nets = {k: carry[k] for k in ("online", "target", "opt_state")}
+
+        def learn(nets, key):
+            new, loss = self.learn(dict(carry, **nets), key)
+            return {k: new[k] for k in nets}, loss
+
+        nets, loss = lax.cond(learning, learn, lambda n, _: (n, jnp.zeros((), jnp.float32)), nets, k_learn)
+        carry = dict(carry, **nets)
+        finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
+        ep = carry["ep"]
+        ep = {
+            "length": ep["length"] + 1,
+            "return": ep["return"] + reward,
+            "loss_sum": ep["loss_sum"] + loss,
+            "loss_count": ep["loss_count"] + learning.astype(jnp.int32),
+            "q_sum": ep["q_sum"] + q_sa,
+        }
+        row = {
+            "length": ep["length"],
+            "return": ep["return"],
+            "cum_steps": carry["cum_steps"],
+            "loss": common.safe_mean(ep["loss_sum"], ep["loss_count"]),
+            "value_mean": ep["q_sum"] / ep["length"],
+            "finite": finite,
+            "epsilon": c.epsilon(carry["cum_steps"]),
+        }
+        ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
+        return dict(carry, ep=ep, finite=finite), row
+
+    def _run(self, carry, n):
         def body(state):
             carry, records, done_count = state
-            key, k_step, k_learn = jax.random.split(carry["key"], 3)
-            carry, (reward, done, q_sa) = self.env_step(dict(carry, key=key), k_step)
-            learning = carry["memory"]["size"] >= self.learn_from
-            # Only the networks go through the cond, so the memory is never copied between branches.
-            nets = {k: carry[k] for k in ("online", "target", "opt_state")}
-
-            def learn(nets, key):
-                new, loss = self.learn(dict(carry, **nets), key)
-                return {k: new[k] for k in nets}, loss
-
-            nets, loss = lax.cond(learning, learn, lambda n, _: (n, jnp.zeros((), jnp.float32)), nets, k_learn)
-            carry = dict(carry, **nets)
-            finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
-            ep = carry["ep"]
-            ep = {
-                "length": ep["length"] + 1,
-                "return": ep["return"] + reward,
-                "loss_sum": ep["loss_sum"] + loss,
-                "loss_count": ep["loss_count"] + learning.astype(jnp.int32),
-                "q_sum": ep["q_sum"] + q_sa,
-            }
-            row = {
-                "length": ep["length"],
-                "return": ep["return"],
-                "cum_steps": carry["cum_steps"],
-                "loss": common.safe_mean(ep["loss_sum"], ep["loss_count"]),
-                "value_mean": ep["q_sum"] / ep["length"],
-                "finite": finite,
-                "epsilon": c.epsilon(carry["cum_steps"]),
-            }
+            key, k_act, k_env, k_learn = self.step_keys(carry["key"])
+            carry, (reward, done, q_sa) = self.env_step(dict(carry, key=key), k_act, k_env)
+            carry, row = self.learn_and_record(carry, k_learn, reward, done, q_sa)
             records = common.write_record(records, done_count, row, done)
-            ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
-            return dict(carry, ep=ep, finite=finite), records, done_count + done.astype(jnp.int32)
+            return carry, records, done_count + done.astype(jnp.int32)
 
         records = common.empty_records(n, extra=("epsilon",))
         state = (carry, records, jnp.zeros((), jnp.int32))

@@ -3,7 +3,7 @@
 Per environment step one compiled call does, for every run still playing, what one iteration of
 `DQNTrainer._run`'s while loop does after its env step (store the transition, one gradient step and
 the target update once the memory is large enough, the episode's running sums), then picks the next
-action from the updated network. The PRNG keys are split exactly as in the compiled loop, and the
+action from the updated network. The PRNG keys come from the trainer's own `step_keys`, and the
 key of the next reset is the one the compiled env's auto-reset would use, so the same transitions give
 the same updates. A run that has played its n episodes idles (`lax.cond`) until the others finish.
 """
@@ -15,7 +15,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from gymlab.agents import common, networks, replay
+from gymlab.agents import common, networks
 from gymlab.agents.hostloop import HostDQN, HostLoop, unpad
 
 
@@ -30,45 +30,20 @@ class DQNHostLoop(HostLoop):
     def act(self, carry: dict, obs: jax.Array) -> jax.Array:
         """The epsilon-greedy action of `DQNTrainer.env_step` for `obs`, from the carry's key."""
         t = self.trainer
-        _, k_step, _ = jax.random.split(carry["key"], 3)
-        k_explore, k_random, _ = jax.random.split(k_step, 3)
-        q = networks.mlp_apply(carry["online"], obs)
-        random_action = jax.random.randint(k_random, (), 0, t.num_actions)
-        explore = jax.random.uniform(k_explore) < t.config.epsilon(carry["cum_steps"])
-        return jnp.where(explore, random_action, jnp.argmax(q)).astype(jnp.int32)
+        _, k_act, _, _ = t.step_keys(carry["key"])
+        return t.act(carry["online"], obs, carry["cum_steps"], k_act)[0]
 
     def observe(self, carry, obs, action, reward, final_obs, terminated, truncated):
         """The compiled loop's step after (obs, action) led to (reward, final_obs, flags): (carry, row, done)."""
-        t, c = self.trainer, self.trainer.config
-        key, k_step, k_learn = jax.random.split(carry["key"], 3)
-        k_env = jax.random.split(k_step, 3)[2]
+        t = self.trainer
+        key, _, k_env, k_learn = t.step_keys(carry["key"])
         q_sa = networks.mlp_apply(carry["online"], obs)[action]
-        transition = {"obs": obs, "action": action, "reward": reward, "next_obs": final_obs,
-                      "terminated": terminated, "truncated": truncated}
-        carry = dict(carry, key=key, memory=replay.memory_add(carry["memory"], transition),
-                     cum_steps=carry["cum_steps"] + 1)
-        learning = carry["memory"]["size"] >= t.learn_from
-        # As the compiled loop: only the networks go through the cond (the memory is not copied).
-        nets = {k: carry[k] for k in ("online", "target", "opt_state")}
-
-        def learn(nets, key):
-            new, loss = t.learn(dict(carry, **nets), key)
-            return {k: new[k] for k in nets}, loss
-
-        nets, loss = lax.cond(learning, learn, lambda n, _: (n, jnp.zeros((), jnp.float32)), nets, k_learn)
-        carry = dict(carry, **nets)
-        finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
-        ep = carry["ep"]
-        ep = {"length": ep["length"] + 1, "return": ep["return"] + reward, "loss_sum": ep["loss_sum"] + loss,
-              "loss_count": ep["loss_count"] + learning.astype(jnp.int32), "q_sum": ep["q_sum"] + q_sa}
-        row = {"length": ep["length"], "return": ep["return"], "cum_steps": carry["cum_steps"],
-               "loss": common.safe_mean(ep["loss_sum"], ep["loss_count"]),
-               "value_mean": ep["q_sum"] / ep["length"], "finite": finite, "epsilon": c.epsilon(carry["cum_steps"])}
+        carry = t.store(dict(carry, key=key), obs, action, reward, final_obs, terminated, truncated)
         done = jnp.logical_or(terminated, truncated)
-        ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
+        carry, row = t.learn_and_record(carry, k_learn, reward, done, q_sa)
         # The key the compiled env's auto-reset draws from (envs.core.Environment.step: the step key).
         reset_key = jnp.where(done, k_env, carry["env_state"])
-        return dict(carry, ep=ep, finite=finite, env_state=reset_key), row, done
+        return dict(carry, env_state=reset_key), row, done
 
     def observe_and_act(self, carry, obs, action, reward, final_obs, terminated, truncated, active):
         """`observe`, then the next action for `final_obs` (valid unless done); idle unless `active`."""
