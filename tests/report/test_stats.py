@@ -138,3 +138,24 @@ def test_episodes_to_solve_reads_the_specs_metric_column():
     assert stats.episodes_to_solve(records, by_return, window=1).tolist() == [4.0]
     by_length = EnvSpec("gymnasium:X", 500, 150.0, 150.0, "max", metric="length")
     assert np.isnan(stats.episodes_to_solve(records, by_length, window=1).iloc[0])
+
+
+def test_compare_censors_episodes_to_solve_at_the_common_budget():
+    spec = get_spec("CartPole-v0")
+    window = stats.WINDOW
+
+    def folder(first_good: list[int], episodes: int) -> types.SimpleNamespace:
+        rows = [{"run": r, "episode": e, "length": 200 if e >= g else 10, "return": 0.0, "cum_steps": 0,
+                 "loss": 0.0, "value_mean": 0.0, "finite": True}
+                for r, g in enumerate(first_good) for e in range(episodes)]
+        return types.SimpleNamespace(config={"env": "CartPole-v0"}, records=pd.DataFrame(rows))
+
+    fast = folder([0, 0, 0], episodes=150)  # solve at episode 100 (1-based), within a 150-episode budget
+    # a window first means >= 195 with 98 of its 100 episodes at 200 steps: episodes 298, 348, 398 (1-based)
+    slow = folder([200, 250, 300], episodes=500)
+    c = stats.compare(fast, slow, window)
+    assert c["horizon"] == 150
+    # within the horizon every slow run is unsolved, so the fast experiment is better, not tied or worse
+    assert c["episodes_to_solve"]["prob_fewer"] == 1.0
+    assert c["episodes_to_solve"]["p_less"] < 0.1
+    assert stats.episodes_to_solve(slow.records, spec, window).tolist() == [298.0, 348.0, 398.0]

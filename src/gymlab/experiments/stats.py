@@ -276,19 +276,28 @@ def summarize(results: ResultsLike, window: int = WINDOW, confidence: float = CO
 
 def compare(a: ResultsLike, b: ResultsLike, window: int = WINDOW) -> dict:
     """Two experiments on one env: P(a's converged length better than b's) and the episodes-to-solve
-    test that a solves in fewer episodes than b. Finite runs only. JSON-serialisable."""
+    test that a solves in fewer episodes than b. Finite runs only. JSON-serialisable.
+
+    Episodes to solve are compared within the common budget (`horizon`: the fewest episodes any run of
+    either experiment has): a run that solves only after it counts as unsolved, so a longer budget
+    cannot make an algorithm look slower or faster than it is."""
     env_a, env_b = a.config["env"], b.config["env"]
     if env_a != env_b:
         raise ValueError(f"cannot compare experiments on different environments: {env_a} vs {env_b}")
     spec = get_spec(env_a)
-    ta = run_table(split_finite(a.records)[0], spec, window)
-    tb = run_table(split_finite(b.records)[0], spec, window)
+    ra, rb = split_finite(a.records)[0], split_finite(b.records)[0]
+    ta, tb = run_table(ra, spec, window), run_table(rb, spec, window)
+    horizon = int(min(ra.groupby("run").size().min(), rb.groupby("run").size().min()))
+
+    def censor(ets: pd.Series) -> np.ndarray:
+        values = ets.to_numpy(dtype=float)
+        return np.where(values > horizon, math.nan, values)
+
     return _jsonable({
         "env": env_a,
         "prob_improvement_converged": probability_of_improvement(
             ta["converged_length"].to_numpy(), tb["converged_length"].to_numpy(), higher_is_better(spec)
         ),
-        "episodes_to_solve": compare_episodes_to_solve(
-            ta["episodes_to_solve"].to_numpy(), tb["episodes_to_solve"].to_numpy()
-        ),
+        "horizon": horizon,
+        "episodes_to_solve": compare_episodes_to_solve(censor(ta["episodes_to_solve"]), censor(tb["episodes_to_solve"])),
     })

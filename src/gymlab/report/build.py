@@ -106,7 +106,9 @@ def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[di
     """Per env with both algorithms: does DQN solve in fewer episodes than REINFORCE? (one-sided MWU)."""
     blocks: list[Block] = [Heading(2, "The study's conclusion"), Para(f"Claim: {CONCLUSION}."),
                            Para("Test: one-sided Mann–Whitney U that DQN's episodes to solve are smaller than "
-                                "REINFORCE's (finite runs; unsolved runs rank last, tied with each other); "
+                                "REINFORCE's, within the common budget (horizon: the shorter experiment's "
+                                "episodes; a run that solves only later counts as unsolved) (finite runs; "
+                                "unsolved runs rank last, tied with each other); "
                                 f"supported when p < {ALPHA}. P(fewer): probability that a DQN run needs fewer "
                                 "episodes than a REINFORCE run. P(better length): the same for converged length "
                                 "in the environment's direction. With several folders of one algorithm on "
@@ -121,10 +123,10 @@ def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[di
         t = c["episodes_to_solve"]
         verdict = "supported" if t["p_less"] is not None and t["p_less"] < ALPHA else "not supported"
         results.append({"env": env, "dqn": str(dqn.path), "reinforce": str(rf.path), **c, "verdict": verdict})
-        rows.append([env, dqn.path.name, rf.path.name, _f(t["u"], 1), _f(t["p_less"], 4), _f(t["prob_fewer"]),
-                     _f(c["prob_improvement_converged"]), verdict])
+        rows.append([env, dqn.path.name, rf.path.name, str(c["horizon"]), _f(t["u"], 1), _f(t["p_less"], 4),
+                     _f(t["prob_fewer"]), _f(c["prob_improvement_converged"]), verdict])
     if rows:
-        blocks.append(Table(["env", "DQN folder", "REINFORCE folder", "U", "p (one-sided)", "P(fewer)",
+        blocks.append(Table(["env", "DQN folder", "REINFORCE folder", "horizon", "U", "p (one-sided)", "P(fewer)",
                              "P(better length)", "DQN solves in fewer episodes"], rows))
     else:
         blocks.append(Para("Not tested: no environment has both a DQN and a REINFORCE folder among the inputs."))
