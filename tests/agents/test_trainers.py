@@ -82,12 +82,13 @@ def test_runs_are_independent(trainer):
 
 
 def test_same_run_same_bits_in_any_batch(trainer):
-    # 4 runs over 2 devices; 1 and 3 runs are padded (to 2 per device under vmap)
-    keys = jnp.stack([agents.run_key(7, i) for i in range(4)])
+    # 4 runs over 2 devices; 1, 3 and 20 runs are padded (under vmap: to whole groups per device, so
+    # 20 runs are 2 groups per device where 1, 3 and 4 runs are one)
+    keys = jnp.stack([agents.run_key(7, i) for i in range(20)])
     bt = batch.BatchedTrainer(trainer)
-    c4, r4 = bt.run_episodes(bt.init(keys), 8)
+    c4, r4 = bt.run_episodes(bt.init(keys[:4]), 8)
     in_batch = jax.tree.map(lambda x: x[3], (c4, r4))
-    for sel in ([3], [2, 0, 3]):
+    for sel in ([3], [2, 0, 3], list(range(19, -1, -1))):
         c, r = bt.run_episodes(bt.init(keys[jnp.array(sel)]), 8)
         assert _equal(jax.tree.map(lambda x: x[sel.index(3)], (c, r)), in_batch)
     alone_c, alone_r = trainer.run_episodes(trainer.init(keys[3]), 8)
@@ -109,3 +110,15 @@ def test_make_train_and_greedy_action(trainer):
     actions = trainer.greedy_action(params, obs)
     assert actions.shape == (5,) and set(np.asarray(actions).tolist()) <= {0, 1}
     assert trainer.greedy_action(params, obs[0]).shape == ()
+
+
+def test_reinforce_acrobot_run_has_the_same_bits_with_5_or_20_runs():
+    # Acrobot's 6-wide input is where vmaps of different widths rounded differently (before fixed groups)
+    from gymlab.experiments.presets import get_preset
+
+    trainer = agents.get("reinforce").make_trainer(get_preset("reinforce", "Acrobot-v1"), "Acrobot-v1")
+    bt = batch.BatchedTrainer(trainer)
+    keys = jnp.stack([agents.run_key(0, i) for i in range(20)])
+    few = bt.run_episodes(bt.init(keys[:5]), 30)
+    many = bt.run_episodes(bt.init(keys), 30)
+    assert _equal(jax.tree.map(lambda x: x[:5], many), few)

@@ -1,11 +1,12 @@
 """Many runs of one trainer in one compiled program, sharded over the host devices.
 
 Runs are split evenly over `jax.devices()` with `shard_map` (padded by repeating the last run when
-they do not divide evenly, and to two runs per device under vmap; the padding is dropped from the
-results). Within a device the runs go
+they do not divide evenly; the padding is dropped from the results). Within a device the runs go
 through `vmap` or `lax.map`, as the trainer's `batch_mode` says (chosen by bench/train.py: vmap
 helps REINFORCE; DQN's 128-row update gains nothing from vmap on CPU, so its runs go one after
-another).
+another). Under vmap the runs go in groups of a fixed width, `VMAP_GROUP`, one group after another:
+XLA compiles a vmap of another width to other matmul kernels whose float rounding differs, so a
+fixed width is what makes a run's bits the same whether 1, 5 or 20 runs share the program.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ import numpy as np
 from jax.sharding import Mesh, PartitionSpec
 
 from gymlab.agents.base import Trainer
+
+VMAP_GROUP = 5  # runs per vmap: 20 runs fill 2 groups per device on 2 devices with no padding
 
 
 class BatchedTrainer:
@@ -34,8 +37,11 @@ class BatchedTrainer:
         self._runs = {}
 
     def _per_device(self, fn, *args):
-        if self.batch_mode == "vmap":
-            return jax.vmap(fn)(*args)
+        if self.batch_mode == "vmap":  # groups of VMAP_GROUP runs (the padding makes the count a multiple)
+            n = jax.tree.leaves(args)[0].shape[0]
+            grouped = jax.tree.map(lambda x: x.reshape(n // VMAP_GROUP, VMAP_GROUP, *x.shape[1:]), args)
+            out = jax.lax.map(lambda a: jax.vmap(fn)(*a), grouped)
+            return jax.tree.map(lambda x: x.reshape(n, *x.shape[2:]), out)
         return jax.lax.map(lambda a: fn(*a), args)
 
     def _sharded(self, fn):
@@ -45,9 +51,9 @@ class BatchedTrainer:
     def _pad(self, tree):
         runs = jax.tree.leaves(tree)[0].shape[0]
         devices = len(self.devices)
-        # vmap over a single run compiles to a different program (unbatched dots) whose float bits
-        # differ; two or more runs per device give every run the same bits in any batch.
-        per_device = max(-(-runs // devices), 2 if self.batch_mode == "vmap" else 1)
+        per_device = -(-runs // devices)
+        if self.batch_mode == "vmap":  # whole groups of VMAP_GROUP runs on every device
+            per_device = -(-per_device // VMAP_GROUP) * VMAP_GROUP
         extra = per_device * devices - runs
         if extra == 0:
             return tree, runs

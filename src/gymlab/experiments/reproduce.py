@@ -36,6 +36,15 @@ class Planned:
     def folder(self) -> str:
         return f"{self.algo}-{self.env}" if self.label == "study" else f"{self.algo}-{self.env}-{self.label}"
 
+    def describe(self, baseline: Planned) -> str:
+        """What this variant changes relative to `baseline`, short enough for a legend."""
+        changes = [f"{k}={v}" for k, v in self.overrides]
+        if self.preset != baseline.preset:
+            changes.insert(0, f"preset={self.preset} (values: gymlab presets)")
+        if self.episodes != baseline.episodes:
+            changes.append(f"episodes={self.episodes}")
+        return ", ".join(changes) or self.label
+
 
 # Episode budgets: the study gives none. Each is long enough for the mean curve to flatten, measured
 # with `gymlab train ALGO ENV --runs 20 --episodes N` (README, "The reproduction"): REINFORCE CartPole
@@ -71,12 +80,14 @@ def _resolve(p: Planned, runs: int, seed: int, episodes: int | None) -> dict:
 
 
 def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | None = None,
-         ablations: bool = True) -> list[tuple[Path, dict, bool]]:
-    """(relative folder, resolved config, is_ablation) of every experiment, all validated up front."""
-    items = [(Path(p.folder), _resolve(p, runs, seed, episodes), False) for p in STUDY_PLAN]
+         ablations: bool = True) -> list[tuple[Path, dict, str | None]]:
+    """(relative folder, resolved config, ablation label or None) of every experiment, validated up front."""
+    items: list[tuple[Path, dict, str | None]] = [
+        (Path(p.folder), _resolve(p, runs, seed, episodes), None) for p in STUDY_PLAN]
     if ablations and ablation_runs > 0:
-        items += [(Path("ablations") / p.folder, _resolve(p, ablation_runs, seed, episodes), True)
-                  for p in ABLATION_PLAN]
+        baseline = {(p.algo, p.env): p for p in STUDY_PLAN}
+        items += [(Path("ablations") / p.folder, _resolve(p, ablation_runs, seed, episodes),
+                   p.describe(baseline[p.algo, p.env])) for p in ABLATION_PLAN]
     return items
 
 
@@ -93,8 +104,8 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
                   f"({exp_config['preset']}, {folder}): {exp_config['runs']} runs x {exp_config['episodes']} episodes",
                   flush=True)
         run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet)
-    study_dirs = [out / f for f, _, abl in items if not abl]
-    ablation_dirs = [out / f for f, _, abl in items if abl]
+    study_dirs = [out / f for f, _, label in items if label is None]
+    ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
     command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None
     md, html = write_report(study_dirs, out, ablation_dirs=ablation_dirs, command=command)
     return {"report_md": md, "report_html": html, "figures": out / "figures"}

@@ -9,6 +9,8 @@ Episode numbers count from 1. Matplotlib's object API is used (no pyplot): no gl
 
 from __future__ import annotations
 
+import textwrap
+
 import re
 from collections.abc import Sequence
 from os import PathLike
@@ -57,8 +59,8 @@ def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str 
     fig = Figure(figsize=(7, 8), layout="constrained")
     ax_steps, ax_len = fig.subplots(2, 1)
     colors = [f"C{i % 10}" for i in range(len(series))]
-    for (label, exp), color in zip(series, colors):
-        _draw_series(ax_steps, ax_len, exp, label, band, color)
+    for (label, exp), color in zip(series, colors):  # long labels wrap, so the legend keeps the axes' size
+        _draw_series(ax_steps, ax_len, exp, textwrap.fill(label, 48), band, color)
     sign = "≥" if spec.length_goal == "max" else "≤"
     ax_len.axhline(spec.solved_length, color="k", ls="--", lw=1,
                    label=f"solved: 100-episode mean {sign} {spec.solved_length:g}")
