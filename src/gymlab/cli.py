@@ -14,6 +14,11 @@ from typing import Annotated, Any
 
 import typer
 
+from gymlab import _jax_setup
+
+# Before anything imports JAX (the commands' modules do): one host device per core, the compile cache.
+_jax_setup.configure()
+
 try:  # typer >= 0.20 vendors click; older versions depend on it
     from typer import TyperException as _UsageError
 except ImportError:  # pragma: no cover
@@ -278,10 +283,7 @@ def _print_presets(rows: list[dict]) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the `gymlab` script: JAX set-up, then the Typer app with one-line usage errors."""
-    from gymlab import _jax_setup
-
-    _jax_setup.configure()
+    """Entry point of the `gymlab` script: the Typer app with one-line usage errors."""
     command = typer.main.get_command(app)
     try:
         code = command.main(args=argv, prog_name="gymlab", standalone_mode=False)
