@@ -88,7 +88,8 @@ _tuned(
     "dqn", "CartPole-v0",
     f"`{LEARN} dqn CartPole-v0 tuned --runs 16 --episodes 500` (seed 0): all 16 runs reach a 100-episode "
     "mean >= 195 (first at episodes 227-451); last-100 mean 175.7, 12/16 runs >= 195, 2 runs collapse late "
-    "(32.9, 9.6): DQN on CartPole stays fragile",
+    "(32.9, 9.6): DQN on CartPole stays fragile. Re-measured after the key-split change (30b815d) as the "
+    "`tuned` variant of `gymlab reproduce` (5 runs x 500 episodes): 5/5 runs solve, last-100 mean 187.8 +- 27.2",
     {
         "gamma": (0.99, "PERF-NOTES: gamma 0.99 instead of 1 bounds Q (<= 100) instead of letting it grow"),
         "lr": (1e-3, "PERF-NOTES: lr 5e-4 to 1e-3 learns within a few hundred episodes"),
