@@ -40,10 +40,11 @@ def best_rate(call, steps_per_call: int, min_time: float, repeats: int) -> float
     return best
 
 
-def jax_runner(reset, step, num_actions, params, num_envs, length):
+def jax_runner(reset, step, num_actions, params, num_envs, length, sharded=False):
     """A `call()` that advances `num_envs` envs by `length` steps (state carried between calls).
 
     Actions and per-step keys are inputs drawn up front, as the numpy competitors get their actions.
+    `sharded`: the envs split over all host devices (one per core), as gymlab's trainers split runs.
     """
 
     def one_env(state, actions, keys):
@@ -53,7 +54,14 @@ def jax_runner(reset, step, num_actions, params, num_envs, length):
 
         return jax.lax.scan(body, state, (actions, keys))[0]
 
-    run = jax.jit(jax.vmap(one_env, in_axes=(0, 1, 1)))
+    run = jax.vmap(one_env, in_axes=(0, 1, 1))
+    if sharded:
+        from jax.sharding import Mesh, PartitionSpec as P
+
+        mesh = Mesh(np.array(jax.devices()), ("envs",))
+        run = jax.shard_map(run, mesh=mesh, in_specs=(P("envs"), P(None, "envs"), P(None, "envs")),
+                            out_specs=P("envs"), check_vma=False)
+    run = jax.jit(run)
     key_reset, key_actions, key_steps = jax.random.split(jax.random.PRNGKey(0), 3)
     states = jax.vmap(lambda k: reset(k, params)[1])(jax.random.split(key_reset, num_envs))
     actions = jax.random.randint(key_actions, (length, num_envs), 0, num_actions)
@@ -67,9 +75,9 @@ def jax_runner(reset, step, num_actions, params, num_envs, length):
     return call
 
 
-def gymlab_jax(env_id, num_envs, length):
+def gymlab_jax(env_id, num_envs, length, sharded=False):
     env, params = gymlab.envs.make(env_id)
-    return jax_runner(env.reset, env.step, env.num_actions, params, num_envs, length)
+    return jax_runner(env.reset, env.step, env.num_actions, params, num_envs, length, sharded)
 
 
 def gymnax_jax(env_id, num_envs, length):
@@ -115,6 +123,11 @@ def try_rate(make_call, steps_per_call, args):
         return float("nan")
 
 
+def ratio(a, b):
+    """"1.23x", or "-" where either rate is missing."""
+    return "-" if a != a or b != b else f"{a / b:.2f}x"
+
+
 def fmt(rate):
     return "        -" if rate != rate else f"{rate / 1e6:8.3f}M"
 
@@ -127,19 +140,24 @@ def main() -> None:
     args = parser.parse_args()
     print(f"jax {jax.__version__} on {jax.devices()[0].platform}, gymnasium {gymnasium.__version__}")
 
-    print("\nJAX envs, jit+vmap+scan, steps/s (M = million), ratios gymlab / other")
-    print(f"{'env':12} {'envs':>5} {'gymlab':>9} {'gymnasium':>9} {'gymnax':>9} {'vs gymnasium':>13} {'vs gymnax':>10}")
+    cores = len(jax.devices())
+    print("\nJAX envs, jit+vmap+scan, steps/s (M = million), ratios gymlab / other; gymlab on one device, and")
+    print(f"'all': the envs sharded over all {cores} host devices (one per core), as gymlab's trainers run")
+    print(f"{'env':12} {'envs':>5} {'gymlab':>9} {'gl all':>9} {'gymnasium':>9} {'gymnax':>9} {'vs gymnasium':>13} "
+          f"{'all vs gymnasium':>17} {'vs gymnax':>10}")
     for env_id in ("CartPole-v1", "Acrobot-v1"):
         for n in args.sizes:
             length = max(50, 20_000 // n)
             ours = best_rate(gymlab_jax(env_id, n, length), n * length, args.min_time, args.repeats)
+            ours_all = (best_rate(gymlab_jax(env_id, n, length, sharded=True), n * length, args.min_time,
+                                  args.repeats) if n % cores == 0 and cores > 1 else float("nan"))
             theirs = float("nan")
             if env_id.startswith("CartPole"):
                 theirs = try_rate(lambda: gymnasium_vector(n, length), n * length, args)
             gymnax_rate = try_rate(lambda: gymnax_jax(env_id, n, length), n * length, args)
             print(
-                f"{env_id:12} {n:5d} {fmt(ours)} {fmt(theirs)} {fmt(gymnax_rate)} "
-                f"{ours / theirs:12.2f}x {ours / gymnax_rate:9.2f}x"
+                f"{env_id:12} {n:5d} {fmt(ours)} {fmt(ours_all)} {fmt(theirs)} {fmt(gymnax_rate)} "
+                f"{ratio(ours, theirs):>13} {ratio(ours_all, theirs):>17} {ratio(ours, gymnax_rate):>10}"
             )
 
     print("\nGymnasium API, one env at a time via gymnasium.make, steps/s, ratio gymlab / Gymnasium")
