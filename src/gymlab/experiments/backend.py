@@ -17,11 +17,16 @@ def get_algo(name: str) -> Any:
     return agents.get(name)
 
 
+def is_host_loop(trainer: Any) -> bool:
+    """Whether `trainer` steps a real Gymnasium env (gymnasium:<id>) in a host loop, not a JAX env."""
+    return hasattr(trainer, "batched")
+
+
 def batched(trainer: Any) -> Any:
     """All runs of `trainer` at once: `.init(keys)`, `.run_episodes(carries, n)`."""
     from gymlab.agents.batch import BatchedTrainer
 
-    if hasattr(trainer, "batched"):  # the host loop of a gymnasium:<id> environment batches itself
+    if is_host_loop(trainer):  # the host loop batches itself
         return trainer.batched()
     return BatchedTrainer(trainer)
 

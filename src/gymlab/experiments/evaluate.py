@@ -35,6 +35,12 @@ def load_policy(path: str | Path) -> tuple[Any, list[Any], dict]:
     return trainer, params, config
 
 
+def check_run(run: int, params: list[Any]) -> None:
+    """ValueError unless `run` indexes one of the folder's runs."""
+    if not 0 <= run < len(params):
+        raise ValueError(f"run must be in [0, {len(params) - 1}], got {run}")
+
+
 def episode_fn(trainer: Any, env_id: str):
     """episode(params, key) -> (states before each step, states after, alive[t], reward[t]), jittable."""
     import jax
@@ -69,7 +75,7 @@ def evaluate(path: str | Path, episodes: int = 100, seed: int = 0) -> pd.DataFra
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     trainer, params, config = load_policy(path)
-    if hasattr(trainer, "make_env"):  # gymnasium:<id>: a real Gymnasium env, stepped in a host loop
+    if backend.is_host_loop(trainer):  # gymnasium:<id>: a real Gymnasium env
         from gymlab.experiments import host_eval
 
         lengths, returns = host_eval.lengths_returns(trainer, params, episodes, seed)
@@ -105,8 +111,7 @@ def rollout_states(path: str | Path, run: int, seed: int = 0, policy: tuple | No
     import jax
 
     trainer, params, config = policy or load_policy(path)
-    if not 0 <= run < len(params):
-        raise ValueError(f"run must be in [0, {len(params) - 1}], got {run}")
+    check_run(run, params)
     key = jax.random.fold_in(jax.random.PRNGKey(seed), run)
     before, after, alive, _ = jax.device_get(jax.jit(episode_fn(trainer, config["env"]))(params[run], key))
     n = int(np.asarray(alive).sum())

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gymlab.experiments import _io
+from gymlab.experiments import _io, backend
 from gymlab.experiments.errors import ExperimentError, first_line
 
 FORMATS = (".gif", ".mp4")
@@ -36,15 +36,14 @@ def render(path: str | Path, out_file: str | Path, run: int = 0, seed: int = 0, 
     import imageio.v3 as iio
 
     from gymlab.envs.rendering import render_frame
-    from gymlab.experiments.evaluate import load_policy, rollout_states
+    from gymlab.experiments.evaluate import check_run, load_policy, rollout_states
 
     policy = trainer, params, config = load_policy(path)
     env_id = config["env"]
-    if hasattr(trainer, "make_env"):  # gymnasium:<id>: the Gymnasium env's own rgb_array frames
+    if backend.is_host_loop(trainer):  # gymnasium:<id>: the Gymnasium env's own rgb_array frames
         from gymlab.experiments import host_eval
 
-        if not 0 <= run < len(params):
-            raise ValueError(f"run must be in [0, {len(params) - 1}], got {run}")
+        check_run(run, params)
         frames = host_eval.frames(trainer, params[run], run, seed)
         env_id = env_id.removeprefix("gymnasium:")
     else:
