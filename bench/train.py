@@ -177,7 +177,7 @@ def speed() -> None:
         print(f"REINFORCE CartPole-v0 {runs:2d} runs, {mode:4s}: {s * 1e3:6.3f} ms per run-episode "
               f"(200 masked steps); {ref_ep / s:6.1f}x the reference")
     best = min(r[20, "vmap"], r[20, "map"])
-    print(f"  -> REINFORCE batch_mode = {agents.get('reinforce').ReinforceTrainer.batch_mode!r}; "
+    print(f"  -> REINFORCE batch_mode = {agents.get('reinforce').module.ReinforceTrainer.batch_mode!r}; "
           f"20 runs x 1000 episodes ~ {best * 20 * 1000:.1f} s after compilation")
     t = time.perf_counter()
     trainer = agents.get("reinforce").make_trainer(presets.get_preset("reinforce", "CartPole-v0", "study"),

@@ -7,7 +7,7 @@ import pytest
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.experiments.reproduce import ABLATION_PLAN, STUDY_PLAN
+from gymlab.workflows.reproduce import ABLATION_PLAN, STUDY_PLAN
 
 STUDY_NUMBERS = ("197.564", "93.395", "198.7285", "95.1725")
 

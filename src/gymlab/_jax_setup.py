@@ -1,4 +1,4 @@
-"""Process-wide JAX settings for CPU training; call `configure()` before the first `import jax`.
+"""Process-wide JAX settings for CPU training; call `set_host_devices()` or `configure()` before the first `import jax`.
 
 Runs are sharded over host devices (one per core): measured faster than XLA's intra-op threading for
 the small networks of the study (see PERF-NOTES / bench/train.py). Compiled programs are cached on disk
@@ -14,13 +14,18 @@ from pathlib import Path
 DEFAULT_CACHE_DIR = Path(os.environ.get("GYMLAB_CACHE_DIR", Path.home() / ".cache" / "gymlab" / "jax"))
 
 
-def configure(host_devices: int | None = None, cache_dir: str | os.PathLike | None = None) -> None:
-    """Expose `host_devices` CPU devices (default: all cores) and enable the persistent compile cache."""
+def set_host_devices(host_devices: int | None = None) -> None:
+    """Expose `host_devices` CPU devices (default: all cores) to JAX when it is imported later; no import."""
     if "jax" not in sys.modules:
         count = host_devices or os.cpu_count() or 1
         flags = os.environ.get("XLA_FLAGS", "")
         if "xla_force_host_platform_device_count" not in flags:
             os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
+
+
+def configure(host_devices: int | None = None, cache_dir: str | os.PathLike | None = None) -> None:
+    """`set_host_devices`, then import JAX and enable the persistent compile cache."""
+    set_host_devices(host_devices)
     import jax
 
     cache = Path(cache_dir) if cache_dir is not None else DEFAULT_CACHE_DIR

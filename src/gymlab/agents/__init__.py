@@ -1,32 +1,24 @@
 """REINFORCE with baseline and DQN as pure JAX functions, with trainers and batching over runs.
 
-    algo = agents.get("dqn")                       # the module: .Config, .make_trainer, .make_train
+    algo = agents.get("dqn")                       # .Config (no JAX), .make_trainer, .make_train, .module
     trainer = algo.make_trainer(algo.Config(), "CartPole-v0")
     carry, records = trainer.run_episodes(trainer.init(agents.run_key(seed, i)), n)
 
-See docs/architecture.md (agents) for the contract.
+See docs/architecture.md (agents) for the contract. Importing this package does not import JAX.
 """
 
 from __future__ import annotations
 
-import importlib
-from types import ModuleType
+from typing import Any
 
-import jax
-
-ALGORITHMS = ("dqn", "reinforce")
+from gymlab.agents.registry import ALGORITHMS, Algorithm, get
 
 
-def get(name: str) -> ModuleType:
-    """The algorithm module `name` ("dqn" or "reinforce"); ValueError naming the known ones."""
-    if name not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
-    return importlib.import_module(f"gymlab.agents.{name}")
-
-
-def run_key(seed: int, i: int) -> jax.Array:
+def run_key(seed: int, i: int) -> Any:
     """The raw uint32[2] PRNG key of run `i` of an experiment with `seed`: depends on (seed, i) only."""
+    import jax
+
     return jax.random.fold_in(jax.random.PRNGKey(seed), i)
 
 
-__all__ = ["ALGORITHMS", "get", "run_key"]
+__all__ = ["ALGORITHMS", "Algorithm", "get", "run_key"]

@@ -79,15 +79,13 @@ class Trainer:
 
 
 def algorithm_module(config_cls, trainer_cls):
-    """The module-level make_trainer / make_train functions of an algorithm."""
+    """The module-level make_trainer / make_train functions of an algorithm (compiled JAX envs only)."""
 
     def make_trainer(config, env_id: str) -> Trainer:
         if not isinstance(config, config_cls):
             raise TypeError(f"expected {config_cls.__qualname__}, got {type(config).__qualname__}")
-        if env_id.startswith("gymnasium:"):  # a real Gymnasium env: the same agent in a host loop
-            from gymlab.agents import hostloop
-
-            return hostloop.make_trainer(config, env_id)
+        if env_id.startswith("gymnasium:"):  # routed by agents.get(...).make_trainer (agents/registry.py)
+            raise ValueError(f"{env_id} steps in a host loop: make its trainer with gymlab.agents.get(...).make_trainer")
         return trainer_cls(config, env_id)
 
     def make_train(config, env_id: str, num_episodes: int):

@@ -1,46 +1,11 @@
-"""Pieces both agents share: documented config fields, validation, the per-episode records buffer."""
+"""Pieces both agents share: the finiteness check and the per-episode records buffer (fields: `fields`)."""
 
 from __future__ import annotations
 
-import dataclasses
 from typing import Any
 
 import jax
 import jax.numpy as jnp
-
-
-def hp(default: Any, help: str) -> Any:
-    """A config field with a default and the one-line `help` the CLI shows."""
-    if isinstance(default, (list, dict, set)):
-        raise TypeError("config defaults must be immutable (use a tuple)")
-    return dataclasses.field(default=default, metadata={"help": help})
-
-
-def require(ok: bool, message: str) -> None:
-    """Raise ValueError(message) unless `ok`; the message names the offending field."""
-    if not ok:
-        raise ValueError(message)
-
-
-def check_positive(name: str, value: float) -> None:
-    """`name` must be > 0."""
-    require(value > 0, f"{name} must be > 0, got {value!r}")
-
-
-def check_unit(name: str, value: float) -> None:
-    """`name` must lie in [0, 1]."""
-    require(0.0 <= value <= 1.0, f"{name} must be in [0, 1], got {value!r}")
-
-
-def check_choice(name: str, value: str, choices: tuple[str, ...]) -> None:
-    """`name` must be one of `choices`."""
-    require(value in choices, f"{name} must be one of {', '.join(choices)}; got {value!r}")
-
-
-def check_hidden(name: str, value: tuple[int, ...]) -> None:
-    """`name` must be a non-empty tuple of positive layer widths."""
-    ok = isinstance(value, tuple) and len(value) > 0 and all(isinstance(h, int) and h > 0 for h in value)
-    require(ok, f"{name} must be a non-empty tuple of positive ints, got {value!r}")
 
 
 def all_finite(tree: Any) -> jax.Array:

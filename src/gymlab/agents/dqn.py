@@ -8,77 +8,12 @@ length-n buffer. The environment auto-resets, so episodes continue across calls 
 
 from __future__ import annotations
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 from jax import lax
 
 from gymlab.agents import base, common, losses, networks, replay
-from gymlab.agents.common import hp
-
-
-@dataclasses.dataclass(frozen=True)
-class Config:
-    """Hyperparameters of DQN; defaults are the study's CartPole-v0 values (PyTorch tutorial elsewhere)."""
-
-    gamma: float = hp(1.0, "discount factor gamma in [0, 1] (the study uses 1)")
-    lr: float = hp(1e-4, "learning rate of the Q-network optimizer")
-    lr_decay_updates: int = hp(0, "updates over which lr falls linearly to lr_end (0: constant lr)")
-    lr_end: float = hp(0.0, "final learning rate of the linear decay (with lr_decay_updates > 0)")
-    hidden: tuple[int, ...] = hp((64, 64), "hidden layer widths of the Q-network")
-    batch_size: int = hp(128, "transitions per sampled mini-batch; one gradient step per env step")
-    memory_size: int = hp(10_000, "capacity of the circular replay memory")
-    learning_starts: int = hp(0, "no updates before the memory holds max(batch_size, this) transitions")
-    tau: float = hp(0.005, "soft target update rate in (0, 1]: theta' <- tau theta + (1 - tau) theta'")
-    target_update_every: int = hp(1, "env steps between target updates (1 with tau < 1: soft; N with tau 1: hard)")
-    eps_start: float = hp(0.9, "initial exploration rate epsilon")
-    eps_end: float = hp(0.05, "final exploration rate")
-    eps_schedule: str = hp("exponential", "exponential: eps_start * eps_decay^step floored at eps_end; or linear")
-    eps_decay: float = hp(0.999, "per-env-step factor of the exponential schedule, in (0, 1]")
-    eps_linear_steps: int = hp(10_000, "env steps of the linear schedule from eps_start to eps_end")
-    loss: str = hp("huber", "TD loss: huber (PyTorch SmoothL1Loss, beta 1) or mse")
-    optimizer: str = hp("adamw", "optimizer: adamw (PyTorch AdamW), adam or sgd")
-    amsgrad: bool = hp(True, "AMSGrad variant of adam/adamw, as the tutorial")
-    weight_decay: float = hp(0.01, "adamw decoupled weight decay (PyTorch's default 0.01)")
-    grad_clip: str = hp("value", "gradient clipping: value (per element, the tutorial's), norm (global) or none")
-    grad_clip_max: float = hp(100.0, "bound of the gradient clipping")
-    double_q: bool = hp(False, "Double DQN (van Hasselt 2016): the online net picks a', the target net values it")
-    bootstrap_on_truncation: bool = hp(
-        True, "bootstrap from Q(s') at time-limit truncation (only true termination stops it); False: stop at both"
-    )
-
-    def __post_init__(self):
-        common.check_unit("gamma", self.gamma)
-        common.check_positive("lr", self.lr)
-        common.require(self.lr_decay_updates >= 0, f"lr_decay_updates must be >= 0, got {self.lr_decay_updates}")
-        common.require(0 <= self.lr_end <= self.lr, f"lr_end must be in [0, lr], got {self.lr_end!r}")
-        common.check_hidden("hidden", self.hidden)
-        common.check_positive("batch_size", self.batch_size)
-        common.check_positive("memory_size", self.memory_size)
-        common.require(
-            self.batch_size <= self.memory_size,
-            f"batch_size must be <= memory_size ({self.memory_size}), got {self.batch_size}",
-        )
-        common.require(self.learning_starts >= 0, f"learning_starts must be >= 0, got {self.learning_starts}")
-        common.require(0.0 < self.tau <= 1.0, f"tau must be in (0, 1], got {self.tau!r}")
-        common.check_positive("target_update_every", self.target_update_every)
-        common.check_unit("eps_start", self.eps_start)
-        common.check_unit("eps_end", self.eps_end)
-        common.check_choice("eps_schedule", self.eps_schedule, ("exponential", "linear"))
-        common.require(0.0 < self.eps_decay <= 1.0, f"eps_decay must be in (0, 1], got {self.eps_decay!r}")
-        common.check_positive("eps_linear_steps", self.eps_linear_steps)
-        common.check_choice("loss", self.loss, ("huber", "mse"))
-        common.check_choice("optimizer", self.optimizer, ("adamw", "adam", "sgd"))
-        common.require(self.weight_decay >= 0, f"weight_decay must be >= 0, got {self.weight_decay!r}")
-        common.check_choice("grad_clip", self.grad_clip, ("value", "norm", "none"))
-        common.check_positive("grad_clip_max", self.grad_clip_max)
-
-    def epsilon(self, step):
-        """Exploration rate after `step` environment steps."""
-        return replay.epsilon_at(
-            step, self.eps_start, self.eps_end, self.eps_decay, self.eps_schedule, self.eps_linear_steps
-        )
+from gymlab.agents.dqn_config import Config
 
 
 def update_flops(config: Config, obs_dim: int, num_actions: int) -> int:

@@ -10,19 +10,21 @@ the same updates. A run that has played its n episodes idles (`lax.cond`) until 
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
 from gymlab.agents import common, networks
-from gymlab.agents.hostloop import HostDQN, HostLoop, unpad
+from gymlab.agents.host_batch import HostLoop, unpad
 
 
 class DQNHostLoop(HostLoop):
-    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a HostDQN trainer."""
+    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a hostloop.HostDQN trainer."""
 
-    def __init__(self, trainer: HostDQN, devices=None):
+    def __init__(self, trainer: Any, devices=None):
         super().__init__(trainer, devices)
         self._act = self.compile(self.act)
         self._step = self.compile(self.observe_and_act)

@@ -8,18 +8,20 @@ pads it (zero observations and rewards, mask False), goes through the trainer's 
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from gymlab.agents import common, networks
-from gymlab.agents.hostloop import HostLoop, HostReinforce, unpad
+from gymlab.agents.host_batch import HostLoop, unpad
 
 
 class ReinforceHostLoop(HostLoop):
-    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a HostReinforce trainer."""
+    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a hostloop.HostReinforce trainer."""
 
-    def __init__(self, trainer: HostReinforce, devices=None):
+    def __init__(self, trainer: Any, devices=None):
         super().__init__(trainer, devices)
         self._begin = self.compile(self.episode_keys)
         self._act = self.compile(self.act)

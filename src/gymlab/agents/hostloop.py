@@ -23,10 +23,10 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from gymlab.agents import base, dqn, reinforce
-from gymlab.envs.specs import GYMNASIUM_PREFIX, get_spec
+from gymlab.envs.specs import GYMNASIUM_PREFIX, get_spec, is_gymnasium, preset_env  # noqa: F401
+from gymlab.agents.host_batch import key_to_seed, seed_to_key  # noqa: F401  (re-exported)
 from gymlab.errors import GymlabError
 
 SUPPORTED = "a Box observation of rank 1 (flatten images first) and a Discrete action space"
@@ -34,22 +34,6 @@ SUPPORTED = "a Box observation of rank 1 (flatten images first) and a Discrete a
 
 class UnsupportedEnvironment(GymlabError, ValueError):
     """A Gymnasium environment the host loop cannot train on; the message says what is supported."""
-
-
-def is_gymnasium(env_id: str) -> bool:
-    """Whether `env_id` names a Gymnasium environment (gymnasium:<id>)."""
-    return env_id.startswith(GYMNASIUM_PREFIX)
-
-
-def key_to_seed(key: jax.Array) -> int:
-    """A raw uint32[2] PRNG key as the 64-bit integer seed of `env.reset(seed=...)`."""
-    hi, lo = (int(x) for x in np.asarray(key, dtype=np.uint32))
-    return (hi << 32) | lo
-
-
-def seed_to_key(seed: int) -> jax.Array:
-    """The raw key back from `key_to_seed` (for environments written on gymlab's JAX envs)."""
-    return jnp.array([(seed >> 32) & 0xFFFFFFFF, seed & 0xFFFFFFFF], jnp.uint32)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,7 +51,7 @@ def make_env(name: str, **kwargs: Any) -> Any:
     """`gymnasium.make(name, **kwargs)`; UnsupportedEnvironment (one line) if it cannot be made."""
     import gymnasium
 
-    import gymlab.envs  # noqa: F401  (registers gymlab/<id> with Gymnasium)
+    import gymlab  # noqa: F401  (registers gymlab/<id> with Gymnasium)
 
     try:
         with warnings.catch_warnings():  # the study asks for CartPole-v0 on purpose: no "out of date" notice
@@ -186,62 +170,6 @@ class HostReinforce(reinforce.ReinforceTrainer, _HostTrainer):
         return carry, jax.tree.map(lambda x: x[0], records)
 
 
-class HostLoop:
-    """Base of the batched host loops: carries padded to the device layout of `batch.BatchedTrainer`
-    (whose init and sharding it uses), one Gymnasium env per run, kept between chunks."""
-
-    def __init__(self, trainer: _HostTrainer, devices=None):
-        from gymlab.agents.batch import BatchedTrainer
-
-        self.trainer = trainer
-        self._batch = BatchedTrainer(trainer, devices)
-        self._envs: list[Any] = []
-
-    def init(self, keys: jax.Array) -> dict:
-        """Carries of len(keys) runs, run r from keys[r] (the compiled trainer's init)."""
-        return self._batch.init(keys)
-
-    def policy_params(self, carries: dict) -> dict:
-        """The per-run policy params (leading [runs] axis)."""
-        return self.trainer.policy_params(carries)
-
-    def compile(self, fn):
-        """`fn` of one run, jitted over a leading [runs] axis of every argument and result."""
-        return self._batch._sharded(lambda *args: self._batch._per_device(fn, *args))
-
-    def pad(self, carries: dict) -> tuple[dict, int, int]:
-        """(carries padded to the device layout, real runs, padded runs)."""
-        padded, runs = self._batch._pad(carries)
-        return padded, runs, int(jax.tree.leaves(padded)[0].shape[0])
-
-    def envs(self, runs: int) -> list[Any]:
-        """One Gymnasium env per run (made once, reset with a seed at every episode start)."""
-        while len(self._envs) < runs:
-            self._envs.append(self.trainer.make_env())
-        return self._envs[:runs]
-
-    def reset(self, env: Any, key: np.ndarray) -> np.ndarray:
-        """The first observation of an episode seeded by the raw key `key`, as float32."""
-        obs, _ = env.reset(seed=key_to_seed(key))
-        return np.asarray(obs, np.float32)
-
-    def step(self, env: Any, action: int) -> tuple[np.ndarray, float, bool, bool]:
-        """(obs, reward, terminated, truncated) of one step; truncated only when not terminated."""
-        obs, reward, terminated, truncated, _ = env.step(int(action) + self.trainer.info.action_start)
-        return np.asarray(obs, np.float32), float(reward), bool(terminated), bool(truncated) and not terminated
-
-    def close(self) -> None:
-        """Close the Gymnasium envs."""
-        for env in self._envs:
-            env.close()
-        self._envs = []
-
-
-def unpad(tree: Any, runs: int) -> Any:
-    """The first `runs` entries of every leaf."""
-    return jax.tree.map(lambda x: x[:runs], tree)
-
-
 _HOST_CLASSES = {dqn.Config: HostDQN, reinforce.Config: HostReinforce}
 
 
@@ -254,12 +182,3 @@ def make_trainer(config: Any, env_id: str) -> _HostTrainer:
     except KeyError:
         raise TypeError(f"expected dqn.Config or reinforce.Config, got {type(config).__qualname__}") from None
     return cls(config, env_id)
-
-
-def preset_env(env_id: str) -> str | None:
-    """The gymlab id whose presets apply to `env_id`: itself, the id behind gymnasium:<id> when gymlab
-    has it, else None (a Gymnasium env gymlab has no preset for: the Config defaults)."""
-    from gymlab.envs.specs import SPECS
-
-    name = env_id.removeprefix(GYMNASIUM_PREFIX)
-    return name if name in SPECS else None

@@ -10,35 +10,12 @@ book's per-step updates accumulated over the episode with the parameters held fi
 
 from __future__ import annotations
 
-import dataclasses
-
 import jax
 import jax.numpy as jnp
 from jax import lax
 
 from gymlab.agents import base, common, losses, networks
-from gymlab.agents.common import hp
-
-
-@dataclasses.dataclass(frozen=True)
-class Config:
-    """Hyperparameters of REINFORCE with baseline."""
-
-    gamma: float = hp(1.0, "discount factor gamma in [0, 1] (the study uses 1)")
-    lr_policy: float = hp(1e-3, "policy step size alpha_theta")
-    lr_value: float = hp(1e-3, "value (baseline) step size alpha_w")
-    hidden: tuple[int, ...] = hp((128,), "hidden layer widths of both the policy and the value network")
-    optimizer: str = hp("adam", "optimizer of both networks: adam or sgd")
-    discount_policy_gradient: bool = hp(
-        True, "multiply the policy step at time t by gamma^t, as in the book (False: drop that factor)"
-    )
-
-    def __post_init__(self):
-        common.check_unit("gamma", self.gamma)
-        common.check_positive("lr_policy", self.lr_policy)
-        common.check_positive("lr_value", self.lr_value)
-        common.check_hidden("hidden", self.hidden)
-        common.check_choice("optimizer", self.optimizer, ("adam", "sgd"))
+from gymlab.agents.reinforce_config import Config
 
 
 class ReinforceTrainer(base.Trainer):

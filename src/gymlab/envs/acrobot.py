@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import jax
 import jax.numpy as jnp
@@ -11,27 +10,9 @@ from flax import struct
 
 from gymlab.envs import dynamics
 from gymlab.envs.core import Environment, float_dtype, time_limit
+from gymlab.envs.params import AcrobotParams
 
-
-@struct.dataclass
-class EnvParams:
-    """Physical constants (Gymnasium's defaults), torque noise and the time limit of Acrobot."""
-
-    dt: float = 0.2
-    link_length_1: float = 1.0
-    link_length_2: float = 1.0
-    link_mass_1: float = 1.0
-    link_mass_2: float = 1.0
-    link_com_pos_1: float = 0.5
-    link_com_pos_2: float = 0.5
-    link_moi: float = 1.0
-    gravity: float = 9.8
-    max_vel_1: float = 4 * math.pi
-    max_vel_2: float = 9 * math.pi
-    max_steps_in_episode: int = 500
-    # Torque noise ~ U(-max, max) added to the action's torque; static: 0 compiles without the draw.
-    torque_noise_max: float = struct.field(pytree_node=False, default=0.0)
-    reset_bound: float = 0.1  # initial state ~ U(-reset_bound, reset_bound)^4, rounded to float32
+EnvParams = jax.tree_util.register_dataclass(AcrobotParams)  # a pytree; static fields are compile-time
 
 
 @struct.dataclass

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import jax
 import jax.numpy as jnp
@@ -11,23 +10,9 @@ from flax import struct
 
 from gymlab.envs import dynamics
 from gymlab.envs.core import Environment, float_dtype, time_limit
+from gymlab.envs.params import CartPoleParams
 
-
-@struct.dataclass
-class EnvParams:
-    """Physical constants (Gymnasium's defaults) and the time limit of CartPole."""
-
-    gravity: float = 9.8
-    masscart: float = 1.0
-    masspole: float = 0.1
-    length: float = 0.5  # half the pole's length
-    force_mag: float = 10.0
-    tau: float = 0.02  # seconds per step
-    theta_threshold_radians: float = 12 * 2 * math.pi / 360
-    x_threshold: float = 2.4
-    max_steps_in_episode: int = 200
-    kinematics_integrator: str = struct.field(pytree_node=False, default="euler")  # or "semi-implicit"
-    reset_bound: float = 0.05  # initial state ~ U(-reset_bound, reset_bound)^4
+EnvParams = jax.tree_util.register_dataclass(CartPoleParams)  # a pytree; static fields are compile-time
 
 
 @struct.dataclass

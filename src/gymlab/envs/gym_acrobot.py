@@ -6,7 +6,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gymlab.envs import dynamics
-from gymlab.envs.acrobot import EnvParams
+from gymlab.envs.params import AcrobotParams as EnvParams
 from gymlab.envs.gym_base import ClassicControlEnv, reset_bounds
 
 

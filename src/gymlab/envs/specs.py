@@ -42,6 +42,18 @@ SPECS: dict[str, EnvSpec] = {
 }
 
 
+def is_gymnasium(env_id: str) -> bool:
+    """Whether `env_id` names a Gymnasium environment (gymnasium:<id>), stepped in a host loop."""
+    return env_id.startswith(GYMNASIUM_PREFIX)
+
+
+def preset_env(env_id: str) -> str | None:
+    """The gymlab id whose presets apply to `env_id`: itself, the id behind gymnasium:<id> when gymlab
+    has it, else None (a Gymnasium env gymlab has no preset for: the Config defaults)."""
+    name = env_id.removeprefix(GYMNASIUM_PREFIX)
+    return name if name in SPECS else None
+
+
 def get_spec(env_id: str) -> EnvSpec:
     """The spec of `env_id` (a gymlab id or gymnasium:<id>), or a ValueError naming the known ids."""
     if env_id.startswith(GYMNASIUM_PREFIX):
@@ -63,7 +75,7 @@ def _gymnasium_spec(env_id: str) -> EnvSpec:
         return dataclasses.replace(SPECS[name], id=env_id)
     import gymnasium
 
-    import gymlab.envs  # noqa: F401  (registers gymlab/<id> with Gymnasium)
+    import gymlab  # noqa: F401  (registers gymlab/<id> with Gymnasium)
 
     try:
         reg = gymnasium.spec(name)

@@ -11,7 +11,7 @@ from typing import Any
 
 
 def get_algo(name: str) -> Any:
-    """The algorithm module (`.Config`, `.make_trainer`); ValueError for an unknown name."""
+    """The algorithm (`.Config`, `.make_trainer`; agents.registry.Algorithm); ValueError for an unknown name."""
     from gymlab import agents
 
     return agents.get(name)
@@ -55,10 +55,10 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
     import dataclasses
     import importlib
 
-    from gymlab.agents import hostloop
+    from gymlab.envs.specs import is_gymnasium, preset_env
 
-    if hostloop.is_gymnasium(env_id):  # gymnasium:Acrobot-v1 takes gymlab's Acrobot-v1 presets
-        base_id = hostloop.preset_env(env_id)
+    if is_gymnasium(env_id):  # gymnasium:Acrobot-v1 takes gymlab's Acrobot-v1 presets
+        base_id = preset_env(env_id)
         if base_id is None:
             if name is not None:
                 raise ValueError(f"no presets for {env_id}; set values with --set or --config")

@@ -4,14 +4,16 @@ Resolved form (what `config.yaml` holds and what the runner takes)::
 
     {algo, env, preset, runs, episodes, seed, chunk_episodes, agent: {every Config field}}
 
-Precedence: preset < config file < overrides. Every value is coerced to its field's type and checked;
-all problems are a ValueError or an ExperimentError with a one-line message.
+Precedence: preset < config file < overrides. `--set` values are YAML (`hidden=[128,128]`, `double_q=true`),
+then every value is coerced to its field's type and checked (floats must be finite; the seed fits in
+63 bits); all problems are a ValueError or an ExperimentError with a one-line message.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import difflib
+import math
 import types
 import typing
 from pathlib import Path
@@ -24,6 +26,7 @@ from gymlab.experiments.errors import ExperimentError
 
 EXPERIMENT_DEFAULTS: dict[str, int] = {"runs": 20, "episodes": 1000, "seed": 0, "chunk_episodes": 50}
 EXPERIMENT_MINIMA: dict[str, int] = {"runs": 1, "episodes": 1, "seed": 0, "chunk_episodes": 1}
+SEED_MAX = 2**63 - 1  # PRNG seeds are 64-bit integers
 IDENTITY_KEYS = ("algo", "env", "preset")
 
 
@@ -62,6 +65,8 @@ def resolve_config(
     for key, minimum in EXPERIMENT_MINIMA.items():
         if values[key] < minimum:
             raise ValueError(f"{key} must be >= {minimum}, got {values[key]}")
+    if values["seed"] > SEED_MAX:
+        raise ValueError(f"seed must be <= 2**63 - 1 = {SEED_MAX}, got {values['seed']}")
     cfg = module.Config(**agent)
     resolved = {"algo": algo, "env": env, "preset": preset_name, **values, "agent": _plain(dataclasses.asdict(cfg))}
     return resolved
@@ -154,6 +159,8 @@ def _canonical_key(key: str, fields: list[str]) -> str:
 
 def _coerce(key: str, value: Any, hint: Any) -> Any:
     """`value` (from YAML or a command-line string) as type `hint`; ValueError naming `key` otherwise."""
+    if isinstance(value, str) and hint is not str:
+        value = _yaml_value(key, value)
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
         if value is None or (isinstance(value, str) and value.lower() in ("none", "null", "~")):
@@ -183,6 +190,18 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     return value
 
 
+def _yaml_value(key: str, text: str) -> Any:
+    """A command-line value read as YAML (`[128, 128]` a list, `true` a bool), else the text itself.
+
+    Texts YAML leaves as strings stay as typed, so "1e-3" (a string in YAML 1.1) is still parsed by
+    `_to_float`, and "128,128" by the tuple split."""
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise ValueError(f"{key} expects a YAML value, got {text!r}") from None
+    return text.strip() if isinstance(value, str) else value
+
+
 def _to_bool(key: str, value: Any) -> bool:
     """A YAML or command-line boolean."""
     if isinstance(value, bool):
@@ -196,19 +215,24 @@ def _to_bool(key: str, value: Any) -> bool:
 
 
 def _to_float(key: str, value: Any) -> float:
-    """A number; strings such as "1e-4" are parsed."""
+    """A finite number; strings such as "1e-4" are parsed; inf and nan are refused."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise ValueError(f"{key} expects a number, got {value!r}")
     try:
-        return float(value)
-    except ValueError:
+        number = float(value)
+    except (ValueError, OverflowError):
         raise ValueError(f"{key} expects a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise ValueError(f"{key} must be a finite number, got {value!r}")
+    return number
 
 
 def _to_int(key: str, value: Any) -> int:
-    """A whole number; "1e5" and 100000.0 are accepted, 2.5 is not."""
+    """A whole number; "1e5" and 100000.0 are accepted, 2.5 is not; long digit strings stay exact."""
     if isinstance(value, int) and not isinstance(value, bool):
         return value
+    if isinstance(value, str) and value.strip().lstrip("+-").isdigit():
+        return int(value)
     try:
         number = _to_float(key, value)
     except ValueError:

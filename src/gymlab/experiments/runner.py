@@ -21,6 +21,7 @@ import numpy as np
 
 from gymlab.experiments import _io, _trees, backend, records as records_mod
 from gymlab.experiments import config as config_mod
+from gymlab.experiments import memory
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
 from gymlab.experiments.metadata import CompileClock, machine, now, versions
 
@@ -62,11 +63,13 @@ def run_experiment(
 ) -> Path:
     """Train (or resume, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
-    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder.
+    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder, and a
+    config whose estimated memory (`memory.check_fits`) exceeds what the machine has available.
     Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
     """
     out = Path(out_dir)
     say = _Say(quiet)
+    memory.check_fits(exp_config)  # before the folder is touched
     if _prepare_folder(out, exp_config) == "complete":
         say(f"{out} is already complete; nothing to train (results: {out / 'records.parquet'})")
         return out

@@ -1,4 +1,4 @@
-"""The validation experiment: one preset trained on gymlab's compiled env and on the real Gymnasium env.
+"""The validation experiment (the `gymlab validate` command is in cli/validate.py): one preset trained on gymlab's compiled env and on the real Gymnasium env.
 
     gymlab validate reinforce --env Acrobot-v1 --runs 8 --episodes 500
 
@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Any
 
 import numpy as np
-import typer
 
 from gymlab.envs.specs import GYMNASIUM_PREFIX
 
@@ -108,28 +107,3 @@ def _speed(res: Any) -> dict[str, float]:
     steps = float(res.records["length"].sum())
     return {"wall_s": wall, "compile_s": compile_s, "train_s": train, "env_steps": steps,
             "steps_per_s": steps / train}
-
-
-def register(app: typer.Typer) -> None:
-    """Add the `validate` command to the typer `app`."""
-    from gymlab.cli import _emit_json, _user_errors
-
-    @app.command("validate")
-    @_user_errors
-    def validate_command(
-        algo: Annotated[str, typer.Argument(help="Algorithm: reinforce or dqn.")] = "reinforce",
-        env: Annotated[str, typer.Option(help="A gymlab env id; its gymnasium: twin is the other side.")] = "Acrobot-v1",
-        preset: Annotated[str, typer.Option(help="Preset of both sides.")] = "study",
-        runs: Annotated[int, typer.Option(min=2, help="Runs per side.")] = 8,
-        episodes: Annotated[int, typer.Option(min=1, help="Episodes per run.")] = 500,
-        seed: Annotated[int, typer.Option(min=0, help="Experiment seed of both sides.")] = 0,
-        out: Annotated[Path | None, typer.Option(help="Folder (default results/validate-ALGO-ENV-PRESET).")] = None,
-        quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
-        json_out: Annotated[bool, typer.Option("--json", help="Print validation.json on stdout.")] = False,
-    ) -> None:
-        """Train a preset on gymlab's compiled ENV and on gymnasium:ENV; do the outcomes agree?"""
-        report = validate(algo, env, preset, runs, episodes, seed, out=out, quiet=quiet or json_out)
-        if json_out:
-            _emit_json(report)
-        else:
-            typer.echo(report["verdict"])

@@ -1,4 +1,4 @@
-"""`gymlab reproduce`: the study's four experiments, the ablation that explains them, figures and report.
+"""The study's reproduction workflow (the `gymlab reproduce` command: cli/reproduce.py): four experiments, the ablation that explains them, figures and report.
 
 Layout of the output folder::
 
@@ -19,6 +19,7 @@ from pathlib import Path
 
 from gymlab.experiments import config as config_mod
 from gymlab.experiments.runner import run_experiment
+from gymlab.report.build import write_report
 
 
 @dataclasses.dataclass(frozen=True)
@@ -94,8 +95,6 @@ def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | 
 def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
               episodes: int | None = None, ablations: bool = True, quiet: bool = False) -> dict[str, Path]:
     """Run (or resume) every planned experiment under `out`, then draw the figures and write the report."""
-    from gymlab.report.build import write_report
-
     out = Path(out)
     items = plan(runs, ablation_runs, seed, episodes, ablations)
     for i, (folder, exp_config, _) in enumerate(items, 1):

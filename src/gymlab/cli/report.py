@@ -1,8 +1,4 @@
-"""The `plot` and `report` commands, added to the gymlab Typer app by `register(app)`.
-
-Bad input (a missing or empty folder, a damaged file, a bad option) prints `error: <one line>` on stderr
-and exits with status 1, without a traceback.
-"""
+"""`gymlab plot` and `gymlab report`: figures and the report of saved results folders."""
 
 from __future__ import annotations
 
@@ -12,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from gymlab.errors import GymlabError
+from gymlab.cli._common import user_errors
 
 
 class Band(str, Enum):
@@ -28,23 +24,12 @@ Dirs = Annotated[list[Path], typer.Argument(help="Results folders; several make 
 BandOpt = Annotated[Band, typer.Option(help="Band: ±1 std over runs, ±1 standard error, or 95% CI of the mean.")]
 
 
-def _fail(exc: Exception) -> typer.Exit:
-    """Print the error in one line; the exit to raise."""
-    text = str(exc).strip().splitlines()
-    typer.echo(f"error: {text[0] if text else type(exc).__name__}", err=True)
-    return typer.Exit(1)
-
-
 def plot(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the figures.")] = Path("figures"),
          band: BandOpt = Band.std) -> None:
     """Learning-curve figures (PNG and PDF) of results folders, as the study draws them."""
     from gymlab.plots.figures import plot_folders
 
-    try:
-        paths = plot_folders(dirs, out, band.value)
-    except (GymlabError, OSError) as exc:  # OSError: the output folder cannot be written
-        raise _fail(exc) from None
-    for p in paths:
+    for p in plot_folders(dirs, out, band.value):
         typer.echo(str(p))
 
 
@@ -55,14 +40,11 @@ def report(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the re
     """report.md and a self-contained report.html: gymlab's numbers beside the study's."""
     from gymlab.report.build import write_report
 
-    try:
-        md, page = write_report(dirs, out, ablation_dirs=ablation or (), command=command, band=band.value)
-    except (GymlabError, OSError) as exc:  # OSError: the output folder cannot be written
-        raise _fail(exc) from None
+    md, page = write_report(dirs, out, ablation_dirs=ablation or (), command=command, band=band.value)
     typer.echo(f"{md}\n{page}")
 
 
 def register(app: typer.Typer) -> None:
-    """Add the `plot` and `report` commands to `app`."""
-    app.command("plot")(plot)
-    app.command("report")(report)
+    """Add `plot` and `report` to `app`."""
+    app.command("plot")(user_errors(plot))
+    app.command("report")(user_errors(report))

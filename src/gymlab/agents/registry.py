@@ -1,0 +1,49 @@
+"""The algorithms by name, and the one place that routes `gymnasium:<id>` envs to the host loop.
+
+Routing lives here, above `dqn`, `reinforce` and `hostloop`, so none of them imports a module that
+imports it back. Only `make_trainer` / `make_train` import JAX; `get(name).Config` does not.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+from types import ModuleType
+from typing import Any
+
+ALGORITHMS = ("dqn", "reinforce")
+
+
+@dataclasses.dataclass(frozen=True)
+class Algorithm:
+    """One algorithm: its `Config` dataclass, and trainers on compiled or (gymnasium:<id>) host-loop envs."""
+
+    name: str
+    Config: type
+
+    @property
+    def module(self) -> ModuleType:
+        """The JAX module (`gymlab.agents.dqn` or `.reinforce`): trainer classes, make_trainer."""
+        return importlib.import_module(f"gymlab.agents.{self.name}")
+
+    def make_trainer(self, config: Any, env_id: str) -> Any:
+        """The trainer of `config` on `env_id`: compiled, or a host loop for gymnasium:<id>."""
+        from gymlab.envs.specs import is_gymnasium
+
+        if is_gymnasium(env_id):
+            from gymlab.agents import hostloop
+
+            return hostloop.make_trainer(config, env_id)
+        return self.module.make_trainer(config, env_id)
+
+    def make_train(self, config: Any, env_id: str, num_episodes: int) -> Any:
+        """train(key) -> (params, records) over `num_episodes` episodes."""
+        return self.make_trainer(config, env_id).make_train(num_episodes)
+
+
+def get(name: str) -> Algorithm:
+    """The algorithm `name` ("dqn" or "reinforce"); ValueError naming the known ones."""
+    if name not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
+    config_module = importlib.import_module(f"gymlab.agents.{name}_config")
+    return Algorithm(name, config_module.Config)

@@ -1,0 +1,91 @@
+"""`gymlab evaluate`, `render` and `presets`: look at trained folders and at the presets."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from gymlab.cli._common import Dir, Json, Quiet, emit_json, jax_command, print_table, status, user_errors
+
+
+def evaluate(
+    path: Dir,
+    episodes: Annotated[int, typer.Option(min=1, help="Greedy episodes per run.")] = 100,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="Seed of the evaluation episodes.")] = 0,
+    quiet: Quiet = False,
+    json_out: Json = False,
+) -> None:
+    """Greedy evaluation of every run's final parameters: a per-run table and the mean."""
+    from gymlab.envs.specs import get_spec
+    from gymlab.experiments.config import load_yaml_config
+    from gymlab.experiments.evaluate import evaluate as run_evaluation
+
+    with status(f"evaluating {path} ({episodes} episodes per run)", quiet or json_out):
+        table = run_evaluation(path, episodes=episodes, seed=seed)
+    spec = get_spec(load_yaml_config(Path(path) / "config.yaml")["env"])
+    table["solved"] = [spec.is_solved(m) for m in table["mean_length"]]
+    mean = {"mean_length": float(table["mean_length"].mean()), "mean_return": float(table["mean_return"].mean()),
+            "runs_solved": int(table["solved"].sum()), "runs": len(table)}
+    if json_out:
+        emit_json({"path": str(path), "episodes": episodes, "seed": seed,
+                   "runs": table.to_dict(orient="records"), "mean": mean})
+        return
+    rows = [(str(r.run), f"{r.mean_length:.1f}", f"{r.std_length:.1f}", str(r.min_length), str(r.max_length),
+             f"{r.mean_return:.1f}", "yes" if r.solved else "no") for r in table.itertuples()]
+    footer = ("mean", f"{mean['mean_length']:.1f}", "", "", "", f"{mean['mean_return']:.1f}",
+              f"{mean['runs_solved']}/{mean['runs']}")
+    print_table(f"greedy evaluation of {path}: {episodes} episodes per run",
+                ("run", "mean length", "std", "min", "max", "mean return", "solved"), rows, footer)
+
+
+def render(
+    path: Dir,
+    out: Annotated[Path, typer.Option(metavar="FILE.gif|mp4", help="Video file to write (.gif or .mp4).",
+                                      show_default=False)],
+    run: Annotated[int, typer.Option(min=0, help="Which run's final parameters to show.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="Seed of the episode.")] = 0,
+    fps: Annotated[int | None, typer.Option(min=1, help="Frames per second (default: the env's own).")] = None,
+    quiet: Quiet = False,
+) -> None:
+    """A video of one greedy episode of a trained run (needs the render extra)."""
+    from gymlab.experiments.render import render as render_video
+
+    with status(f"rendering run {run} of {path}", quiet):
+        frames = render_video(path, out, run=run, seed=seed, fps=fps)
+    if not quiet:
+        typer.echo(f"wrote {out} ({frames} frames)")
+
+
+def presets(
+    algo: Annotated[str | None, typer.Option(help="Only this algorithm.")] = None,
+    env: Annotated[str | None, typer.Option(help="Only this environment.")] = None,
+    json_out: Json = False,
+) -> None:
+    """The presets with their values and where each value comes from."""
+    from rich.console import Console
+    from rich.table import Table
+
+    from gymlab.experiments import presets as presets_mod
+
+    rows = [r for r in presets_mod.list_presets()
+            if (algo is None or r["algo"] == algo) and (env is None or r["env"] == env)]
+    if json_out:
+        emit_json(rows)
+        return
+    console = Console()
+    for row in rows:
+        t = Table(title=f"{row['algo']} {row['env']}: preset {row['preset']!r}", title_justify="left")
+        for col in ("key", "value", "source"):
+            t.add_column(col)
+        for key, value in row["values"].items():
+            t.add_row(key, str(value), str(row.get("sources", {}).get(key, "")))
+        console.print(t)
+
+
+def register(app: typer.Typer) -> None:
+    """Add `evaluate`, `render` and `presets` to `app`."""
+    app.command("evaluate")(jax_command(evaluate))
+    app.command("render")(jax_command(render))
+    app.command("presets")(user_errors(presets))

@@ -1,0 +1,32 @@
+"""`gymlab reproduce`: the whole study (experiments, ablation, figures, report) in one folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from gymlab.cli._common import Quiet, jax_command
+
+
+def reproduce(
+    out: Annotated[Path, typer.Option(help="Folder for all experiments, figures and the report; "
+                                           "rerunning the same command on it resumes.")] = Path("results"),
+    runs: Annotated[int, typer.Option(min=1, help="Runs per study experiment.")] = 20,
+    ablation_runs: Annotated[int, typer.Option(min=0, help="Runs per ablation variant (0: no ablation).")] = 5,
+    episodes: Annotated[int | None, typer.Option(min=1, help="Cap every episode budget (for a quick look).")] = None,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="Experiment seed; run i uses (S, i).")] = 0,
+    quiet: Quiet = False,
+) -> None:
+    """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
+    from gymlab.workflows.reproduce import reproduce as run_reproduction
+
+    made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
+                            ablations=ablation_runs > 0, quiet=quiet)
+    typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
+
+
+def register(app: typer.Typer) -> None:
+    """Add `reproduce` to `app`."""
+    app.command("reproduce")(jax_command(reproduce))
