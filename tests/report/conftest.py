@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pandas as pd
@@ -88,3 +89,103 @@ def make_folder():
 def constant():
     """`constant_records`, for folders with exactly known converged means."""
     return constant_records
+
+
+def _sweep_rows(records: pd.DataFrame, env: str, cell: str, phase: str, values: dict) -> pd.DataFrame:
+    """sweep.parquet rows of one cell's records, as the sweep documents them (docs/architecture.md)."""
+    from gymlab.experiments import stats
+
+    spec = get_spec(env)
+    table = stats.run_table(records, spec)
+    return pd.DataFrame({"cell": cell, "phase": phase, "run": table.index.astype(int), **values,
+                         "converged_mean": table["converged_length"].to_numpy(float),
+                         "mean_all": records.groupby("run")["length"].mean().to_numpy(float),
+                         "solved": table["episodes_to_solve"].notna().to_numpy(),
+                         "episodes_to_solve": table["episodes_to_solve"].to_numpy(float),
+                         "finite": table["finite"].to_numpy(bool)})
+
+
+def sweep_records(env: str, runs: int, episodes: int, level: float, seed: int, unstable: int = 0) -> pd.DataFrame:
+    """Runs rising to a plateau `level` (0: the worst length, 1: the best) of the way, spread over runs by
+    draws from `seed` alone (so cells with one seed have paired runs); the last `unstable` runs diverge
+    halfway (non-finite from then on, their lengths collapsing)."""
+    spec = get_spec(env)
+    rng = np.random.default_rng(seed)
+    worst, best = (10.0, spec.max_episode_steps) if spec.length_goal == "max" else (spec.max_episode_steps, 70.0)
+    t = np.arange(episodes)
+    frames = []
+    for run in range(runs):
+        z, rate, noise = rng.normal(), 8 / episodes * np.exp(0.3 * rng.normal()), rng.normal(0, 8, episodes)
+        plateau = worst + (best - worst) * np.clip(level + 0.15 * z, 0.02, 1.0)
+        length = worst + (plateau - worst) * (1 - np.exp(-rate * t)) + noise
+        finite = np.ones(episodes, bool)
+        if run >= runs - unstable:
+            finite[episodes // 2:] = False
+            length[episodes // 2:] = worst + rng.normal(0, 3, episodes - episodes // 2)
+        frames.append(synthetic_records(env, runs=1, episodes=episodes).assign(
+            run=run, length=np.clip(np.round(length), 1, spec.max_episode_steps).astype(np.int32), finite=finite))
+    records = pd.concat(frames, ignore_index=True)
+    sign = 1 if spec.length_goal == "max" else -1
+    return records.assign(**{"return": (sign * records["length"]).astype(np.float32),
+                             "cum_steps": records.groupby("run")["length"].cumsum().astype(np.int32)})
+
+
+def write_sweep(path: Path, algo: str, env: str, grid: dict[str, list], level, runs: int = 6, episodes: int = 300,
+                confirm: int = 0, unstable=lambda values: 0, base: dict | None = None) -> Path:
+    """A sweep folder over the Cartesian `grid`: each cell a results folder whose runs reach `level(values)`
+    (see `sweep_records`); `unstable(values)` runs of a cell diverge. All cells share the records' seed
+    (common random numbers); the confirm phase re-runs the top cells with another seed."""
+    import itertools
+
+    from gymlab.experiments import stats
+
+    keys = list(grid)
+    cells = [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]
+    name = lambda values: ",".join(f"{k}={v}" for k, v in values.items())  # noqa: E731
+    base = base or {"lr": 1e-4, "gamma": 1.0, "hidden": [64]}
+    frames = []
+
+    def cell(values: dict, phase: str, seed: int) -> None:
+        folder = path / ("cells" if phase == "search" else "confirm") / name(values)
+        records = sweep_records(env, runs, episodes, level(values), seed, unstable(values))
+        write_folder(folder, algo, env, agent={**base, **values}, records=records)
+        (folder / "summary.json").write_text(json.dumps(stats.summarize(SimpleNamespace(
+            config={"algo": algo, "env": env}, metadata={}, records=records))))
+        frames.append(_sweep_rows(records, env, name(values), phase, values))
+
+    for values in cells:
+        cell(values, "search", seed=0)
+    if confirm:
+        search = pd.concat(frames)
+        order = search[search["finite"]].groupby("cell")["converged_mean"].mean()
+        best = order.sort_values(ascending=get_spec(env).length_goal == "min").index[:confirm]
+        for values in cells:
+            if name(values) in best:
+                cell(values, "confirm", seed=100)
+    spec = {"algo": algo, "env": env, "preset": "study", "runs": runs, "episodes": episodes, "seed": 0,
+            "mode": "grid", "keys": keys, "cells": [{"name": name(v), "values": v} for v in cells],
+            "base": base, "confirm": confirm}
+    (path / "sweep.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
+    pd.concat(frames, ignore_index=True).to_parquet(path / "sweep.parquet")
+    return path
+
+
+def lr_level(values: dict) -> float:
+    """How far runs get, peaking at lr = 1e-3 (a decade away: about a third of the way)."""
+    return float(np.exp(-((np.log10(values["lr"]) + 3) ** 2) * 1.1))
+
+
+@pytest.fixture(scope="module")
+def lr_sweep(tmp_path_factory):
+    """DQN on CartPole-v0 over lr in {1e-4, 3e-4, 1e-3, 3e-3}, 6 runs, top 2 confirmed; 2 runs of 3e-3 diverge."""
+    return write_sweep(tmp_path_factory.mktemp("sweep") / "lr", "dqn", "CartPole-v0",
+                       {"lr": [1e-4, 3e-4, 1e-3, 3e-3]}, lr_level, confirm=2, unstable=lambda v: 2 * (v["lr"] > 2e-3))
+
+
+@pytest.fixture(scope="module")
+def grid_sweep(tmp_path_factory):
+    """REINFORCE on Acrobot-v1 over lr x gamma (3 x 2), no confirm phase."""
+    return write_sweep(tmp_path_factory.mktemp("sweep") / "grid", "reinforce", "Acrobot-v1",
+                       {"lr": [5e-4, 8e-4, 1e-3], "gamma": [0.99, 1.0]},
+                       lambda v: lr_level(v) * (1.0 if v["gamma"] == 1.0 else 0.7), runs=5,
+                       base={"lr": 8e-4, "gamma": 1.0, "hidden": [128]})

@@ -58,7 +58,7 @@ KINDS = ["missing", "empty", "corrupt-parquet", "truncated-parquet", "no-records
 def test_bad_input_is_one_line_and_nonzero(app, make_folder, tmp_path, command, kind):
     bad = _damage(kind, make_folder, tmp_path)
     res = invoke(app, command, bad, "--out", tmp_path / "out")
-    assert res.exit_code == 1
+    assert res.exit_code == 2
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and str(bad) in lines[0], res.output
     assert "Traceback" not in res.output
@@ -66,16 +66,16 @@ def test_bad_input_is_one_line_and_nonzero(app, make_folder, tmp_path, command, 
 
 def test_a_bad_folder_among_good_ones_fails(app, folders, tmp_path):
     res = invoke(app, "report", folders[("dqn", "CartPole-v0")], tmp_path / "nowhere", "--out", tmp_path / "out")
-    assert res.exit_code == 1 and res.output.startswith("error: ")
+    assert res.exit_code == 2 and res.output.startswith("error: ")
 
 
 def test_bad_ablation_folder_fails(app, folders, tmp_path):
     res = invoke(app, "report", folders[("dqn", "CartPole-v0")], "--ablation", tmp_path / "nowhere",
                  "--out", tmp_path / "out")
-    assert res.exit_code == 1 and "nowhere" in res.output
+    assert res.exit_code == 2 and "nowhere" in res.output
 
 
 def test_unwritable_output_fails(app, folders, tmp_path):
     (tmp_path / "file").write_text("")
     res = invoke(app, "plot", folders[("dqn", "CartPole-v0")], "--out", tmp_path / "file" / "sub")
-    assert res.exit_code == 1 and res.output.startswith("error: ")
+    assert res.exit_code == 2 and res.output.startswith("error: ")

@@ -64,6 +64,19 @@ def converged_lengths(records: pd.DataFrame, window: int = WINDOW) -> pd.Series:
     return tails.astype(float).rename("converged_length")
 
 
+def converged_at_budgets(records: pd.DataFrame, budgets: np.ndarray, window: int = WINDOW) -> np.ndarray:
+    """[runs, budgets] converged length had each run stopped after B episodes: the mean length of the
+    `window` episodes ending at episode B (of all B if B < window). Runs ascending; every B <= episodes."""
+    table = records.pivot(index="run", columns="episode", values="length").sort_index()
+    lengths = table.to_numpy(dtype=float)
+    budgets = np.asarray(budgets, dtype=int)
+    if budgets.size and (budgets.min() < 1 or budgets.max() > lengths.shape[1]):
+        raise ValueError(f"budgets must lie in 1..{lengths.shape[1]}, got {budgets.min()}..{budgets.max()}")
+    csum = np.concatenate([np.zeros((lengths.shape[0], 1)), np.cumsum(lengths, axis=1)], axis=1)
+    start = np.maximum(budgets - window, 0)
+    return (csum[:, budgets] - csum[:, start]) / (budgets - start)
+
+
 def trailing_means(lengths: np.ndarray, window: int = WINDOW) -> np.ndarray:
     """Means of each full `window` of `lengths`; element i covers episodes i .. i+window-1 (0-based)."""
     lengths = np.asarray(lengths, dtype=float)
@@ -90,29 +103,34 @@ def episodes_to_solve(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW
     )
 
 
+def iqm(values: np.ndarray, axis: int | None = None) -> float | np.ndarray:
+    """Interquartile mean: the mean of the middle 50% (25% trimmed from each end), as rliable defines it."""
+    return scipy.stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
+
+
 def bootstrap_ci(
     values: np.ndarray,
     confidence: float = CONFIDENCE,
     n_resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
+    statistic=np.mean,
 ) -> tuple[float, float]:
-    """Bootstrap CI of the mean (scipy BCa, fixed seed: deterministic); (v, v) if all equal, NaN if n < 2."""
+    """Bootstrap CI of `statistic` (the mean; or e.g. `iqm`; must take `axis`) by scipy BCa with a fixed
+    seed (deterministic); (v, v) if all values are equal, NaN if n < 2."""
     values = np.asarray(values, dtype=float)
     if values.size < 2:
         return math.nan, math.nan
     if np.ptp(values) == 0:
         return float(values[0]), float(values[0])
-    res = scipy.stats.bootstrap(
-        (values,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="BCa",
-        rng=np.random.default_rng(seed),
-    )
-    low, high = res.confidence_interval
-    if not (np.isfinite(low) and np.isfinite(high)):  # BCa can degenerate on few distinct values
+    low, high = math.nan, math.nan
+    for method in ("BCa", "percentile"):  # BCa can degenerate on few distinct values
         res = scipy.stats.bootstrap(
-            (values,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="percentile",
+            (values,), statistic, confidence_level=confidence, n_resamples=n_resamples, method=method,
             rng=np.random.default_rng(seed),
         )
         low, high = res.confidence_interval
+        if np.isfinite(low) and np.isfinite(high):
+            break
     return float(low), float(high)
 
 

@@ -48,8 +48,17 @@ def _draw_series(ax_steps, ax_len, exp: Experiment, label: str, band: str, color
     ax_len.fill_between(episode, curve["lower"], curve["upper"], color=color, alpha=0.25, lw=0)
 
 
-def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str = "std", title: str = "") -> list[Path]:
-    """Figure of the (label, experiment) series, all on one env, saved as stem.png and stem.pdf."""
+def save_figure(fig: Figure, stem: Path) -> list[Path]:
+    """`fig` saved as stem.png and stem.pdf (folders made); the two paths."""
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+    fig.savefig(paths[0], dpi=DPI)
+    fig.savefig(paths[1])
+    return paths
+
+
+def curves_figure(series: Sequence[tuple[str, Experiment]], band: str = "std", title: str = "") -> Figure:
+    """The study's two-panel figure of the (label, experiment) series, all on one env."""
     if band not in BANDS:
         raise ValueError(f"band must be one of {', '.join(BANDS)}, not {band!r}")
     envs = {exp.env for _, exp in series}
@@ -71,11 +80,12 @@ def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str 
     for ax in (ax_steps, ax_len):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
-    fig.savefig(paths[0], dpi=DPI)
-    fig.savefig(paths[1])
-    return paths
+    return fig
+
+
+def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str = "std", title: str = "") -> list[Path]:
+    """`curves_figure` of the series saved as stem.png and stem.pdf."""
+    return save_figure(curves_figure(series, band, title), stem)
 
 
 def _unique(stem: str, taken: set[str]) -> str:
@@ -122,6 +132,14 @@ def plot_experiments(experiments: Sequence[Experiment], out_dir: str | PathLike,
 
 
 def plot_folders(dirs: Sequence[str | PathLike], out_dir: str | PathLike, band: str = "std") -> list[Path]:
-    """Figures (PNG and PDF) of the results folders `dirs` into `out_dir`; the paths written."""
-    experiments = load_experiments(dirs)
-    return [p for _, paths in plot_experiments(experiments, out_dir, band) for p in paths]
+    """Figures (PNG and PDF) of the results folders `dirs` into `out_dir`; the paths written. A sweep
+    folder (one holding sweep.yaml) gets the sweep figures of `gymlab.plots.sweep`."""
+    from gymlab.plots.sweep import plot_sweep  # it draws with this module's helpers
+    from gymlab.plots.sweep_folder import is_sweep
+
+    sweeps = [d for d in dirs if is_sweep(d)]
+    plain = [d for d in dirs if not is_sweep(d)]
+    experiments = load_experiments(plain) if plain or not sweeps else []
+    figures = plot_experiments(experiments, out_dir, band) if experiments else []
+    figures += [fig for d in sweeps for fig in plot_sweep(d, out_dir, band)]
+    return [p for _, paths in figures for p in paths]

@@ -18,16 +18,13 @@ from gymlab.experiments import stats
 from gymlab.plots.figures import draw_curves, plot_experiments
 from gymlab.plots.folders import (Experiment, config_differences, difference_labels, display_name, load_experiment,
                                   load_experiments)
-from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown
+from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown, number as _f
+from gymlab.plots.sweep_folder import is_sweep, load_sweep
 from gymlab.report.study import CONCLUSION, SOURCE, study_result
+from gymlab.report.sweep import sweep_section
 
 ALPHA = 0.05
 AblationItem = str | PathLike | tuple[str, str | PathLike]
-
-
-def _f(x: float | None, digits: int = 2) -> str:
-    """A number for a table; "—" for missing."""
-    return "—" if x is None else f"{x:.{digits}f}"
 
 
 def _title(algo: str, env: str) -> str:
@@ -241,29 +238,45 @@ def details_section(exps: Sequence[Experiment], command: str | None) -> list[Blo
     return blocks + [Code("\n".join(f"# {name}\n{c or '(not recorded)'}" for name, c in recorded))]
 
 
+def _experiment_blocks(exps: Sequence[Experiment], ablation_dirs: Sequence[AblationItem], fig_dir: Path,
+                       command: str | None, band: str) -> tuple[list[Block], dict]:
+    """The sections of results folders (study numbers, conclusion, ablation, figures, runs) and their summary."""
+    summaries = [stats.summarize(e) for e in exps]
+    blocks: list[Block] = [Para(f"Study: {SOURCE}."), *experiments_section(exps, summaries)]
+    conclusion, tests = conclusion_section(exps)
+    ablation, variants = ablation_section(ablation_dirs, exps, fig_dir, band)
+    blocks += conclusion + ablation + [Heading(2, "Figures")]
+    blocks += [Image(title, paths[0]) for title, paths in plot_experiments(exps, fig_dir, band)]
+    blocks += details_section(exps, command)
+    return blocks, {"experiments": [{"folder": str(e.path), **s} for e, s in zip(exps, summaries)],
+                    "conclusion_tests": tests, "ablation": variants}
+
+
 def write_report(dirs: Sequence[str | PathLike], out_dir: str | PathLike, ablation_dirs: Sequence[AblationItem] = (),
                  command: str | None = None, band: str = "std") -> tuple[Path, Path]:
-    """report.md, report.html (self-contained), summary.json and figures/ in `out_dir` from results folders."""
-    exps = load_experiments(dirs)
+    """report.md, report.html (self-contained), summary.json and figures/ in `out_dir` from results folders;
+    a sweep folder (one holding sweep.yaml) among `dirs` gets a sweep section."""
+    if not dirs:
+        raise GymlabError("no results folder given")
+    sweeps = [load_sweep(d) for d in dirs if is_sweep(d)]
+    exps = load_experiments([d for d in dirs if not is_sweep(d)]) if len(sweeps) < len(dirs) else []
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise GymlabError(f"{out}: cannot create the report folder: {exc.strerror}") from None
-    summaries = [stats.summarize(e) for e in exps]
-    blocks: list[Block] = [Heading(1, "gymlab reproduction report"), Para(f"Study: {SOURCE}.")]
-    blocks += experiments_section(exps, summaries)
-    conclusion, tests = conclusion_section(exps)
-    blocks += conclusion
-    ablation, variants = ablation_section(ablation_dirs, exps, out / "figures", band)
-    blocks += ablation
-    blocks.append(Heading(2, "Figures"))
-    blocks += [Image(title, paths[0]) for title, paths in plot_experiments(exps, out / "figures", band)]
-    blocks += details_section(exps, command)
+    title = "gymlab reproduction report" if exps else "gymlab sweep report"
+    blocks: list[Block] = [Heading(1, title)]
+    summary: dict = {}
+    if exps:
+        body, summary = _experiment_blocks(exps, ablation_dirs, out / "figures", command, band)
+        blocks += body
+    for sweep in sweeps:
+        body, sweep_summary = sweep_section(sweep, out / "figures", band)
+        blocks += body
+        summary.setdefault("sweeps", []).append(sweep_summary)
     md, page = out / "report.md", out / "report.html"
     md.write_text(to_markdown(blocks, out))
-    page.write_text(to_html(blocks, "gymlab reproduction report"))
-    summary = {"experiments": [{"folder": str(e.path), **s} for e, s in zip(exps, summaries)],
-               "conclusion_tests": tests, "ablation": variants}
+    page.write_text(to_html(blocks, title))
     (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
     return md, page

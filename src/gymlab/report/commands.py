@@ -1,7 +1,7 @@
 """The `plot` and `report` commands, added to the gymlab Typer app by `register(app)`.
 
 Bad input (a missing or empty folder, a damaged file, a bad option) prints `error: <one line>` on stderr
-and exits with status 1, without a traceback.
+and exits with status 2, without a traceback.
 """
 
 from __future__ import annotations
@@ -13,6 +13,8 @@ from typing import Annotated
 import typer
 
 from gymlab.errors import GymlabError
+
+EXIT_BAD_INPUT = 2  # as every gymlab command (cli.py)
 
 
 class Band(str, Enum):
@@ -32,7 +34,7 @@ def _fail(exc: Exception) -> typer.Exit:
     """Print the error in one line; the exit to raise."""
     text = str(exc).strip().splitlines()
     typer.echo(f"error: {text[0] if text else type(exc).__name__}", err=True)
-    return typer.Exit(1)
+    return typer.Exit(EXIT_BAD_INPUT)
 
 
 def plot(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the figures.")] = Path("figures"),

@@ -40,6 +40,11 @@ class Image:
 Block = Heading | Para | Table | Code | Image
 
 
+def number(x: float | None, digits: int = 2) -> str:
+    """A number for a table; "—" for missing (None or NaN)."""
+    return "—" if x is None or x != x else f"{x:.{digits}f}"
+
+
 def _md_cell(text: str) -> str:
     """A Markdown table cell: pipes escaped, no newlines."""
     return str(text).replace("|", "\\|").replace("\n", " ")

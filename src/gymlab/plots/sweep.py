@@ -1,0 +1,226 @@
+"""Figures of a sweep folder (PNG and PDF): sensitivity per swept key, a heatmap of a two-key grid, the
+learning curves of the top cells. Read from sweep.yaml, sweep.parquet, ranking.json and cells/ only.
+
+Sensitivity: converged length (IQM over a cell's finite runs, bootstrap 95% CI band) against the key's
+value, on a log axis where the key is a rate (its name holds "lr", or its positive values span more than
+a decade); each run is a faint point (non-finite runs, excluded from every score, as crosses); the chosen
+value (confirmed best, else best-ranked) and the preset's value are marked. In a grid over several keys,
+one line per combination of the other keys' values.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch, Rectangle
+from matplotlib.ticker import NullFormatter
+
+from gymlab.plots.figures import _slug, curves_figure, save_figure
+from gymlab.plots.folders import display_name, load_experiment
+from gymlab.plots.sweep_folder import Sweep, as_number, load_sweep
+from gymlab.plots.sweep_scores import Scored, score_sweep
+
+TOP_CELLS = 4
+CHOSEN, PRESET = "#d62728", "0.35"
+
+
+def is_rate(key: str, values: Sequence[Any]) -> bool:
+    """Whether a key is drawn on a log axis: a learning rate by name, or positive values over > 1 decade."""
+    numbers = [as_number(v) for v in values]
+    if any(n is None for n in numbers):
+        return False
+    positive = all(n > 0 for n in numbers)
+    return positive and ("lr" in key.lower() or max(numbers) / min(numbers) > 10)
+
+
+def value_label(value: Any) -> str:
+    """A value as a tick label: 0.0005 -> "5e-04"-free "0.0005", 1e-05 -> "1e-05"."""
+    number = as_number(value)
+    return f"{number:g}" if number is not None else str(value)
+
+
+def _axis(key: str, values: Sequence[Any]) -> tuple[dict[str, float], bool, bool]:
+    """({value label: x position}, log axis?, numeric?) of a key: numbers, else category positions."""
+    if all(as_number(v) is not None for v in values):
+        return {value_label(v): float(as_number(v)) for v in values}, is_rate(key, values), True
+    return {lab: float(i) for i, lab in enumerate(dict.fromkeys(value_label(v) for v in values))}, False, False
+
+
+def _offset(x: np.ndarray, log: bool, shift: float | np.ndarray, step: float) -> np.ndarray:
+    """x moved sideways by `shift` x 8% of `step`, the axis' smallest spacing (in decades on a log axis)."""
+    return x * 10 ** (0.08 * shift * step) if log else x + 0.08 * shift * step
+
+
+def _runs(ax, sweep: Sweep, cells: list[str], xs: np.ndarray, log: bool, step: float, color: str) -> None:
+    """The search runs of `cells` at `xs` as faint points (non-finite ones as crosses), jittered a little."""
+    rows = sweep.phase_rows("search").set_index("cell")
+    rng = np.random.default_rng(0)
+    for cell, x in zip(cells, xs):
+        if cell not in rows.index:
+            continue
+        runs = rows.loc[[cell]]
+        for finite, marker in ((True, "o"), (False, "x")):
+            y = runs.loc[runs["finite"] == finite, "converged_mean"].to_numpy(float)
+            jitter = _offset(np.full(y.size, x), log, rng.uniform(-0.6, 0.6, y.size), step)
+            ax.scatter(jitter, y, s=9 if finite else 14, marker=marker, color=color if finite else "0.3",
+                       alpha=0.35 if finite else 0.7, lw=0 if finite else 0.8, zorder=2)
+
+
+def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> Figure:
+    """Converged length against one swept key: IQM with CI band per line, runs as points, marks."""
+    scored = score_sweep(sweep) if scored is None else scored
+    scores, chosen = scored.scores, scored.chosen
+    cells = sweep.cells
+    positions, log, numeric = _axis(key, [v[key] for v in cells.values()])
+    others = [k for k in sweep.keys if k != key]
+    groups: dict[str, list[str]] = {}
+    for name, values in cells.items():
+        groups.setdefault(", ".join(f"{k}={value_label(values[k])}" for k in others), []).append(name)
+    joined = sweep.spec.get("mode", "grid") != "random" or not others
+    ticks = sorted(set(positions.values()))
+    step = float(np.diff(np.log10(ticks) if log else ticks).min()) if len(ticks) > 1 else 1.0
+    fig = Figure(figsize=(8.2, 4.4), layout="constrained")
+    ax = fig.subplots()
+    for i, (group, names) in enumerate(groups.items()):
+        color, shift = f"C{i % 10}", (i - (len(groups) - 1) / 2) * 0.5 if len(groups) > 1 else 0.0
+        names = sorted(names, key=lambda n: positions[value_label(cells[n][key])])
+        xs = _offset(np.array([positions[value_label(cells[n][key])] for n in names]), log, shift, step)
+        s = scores.loc[names]
+        label = f"IQM, 95% CI ({group})" if group else "IQM over runs, 95% CI"
+        if joined and len(names) > 1:
+            ax.plot(xs, s["iqm"], "o-", color=color, lw=1.4, ms=4, label=label, zorder=3)
+            ax.fill_between(xs, s["iqm_low"], s["iqm_high"], color=color, alpha=0.18, lw=0)
+        else:
+            err = np.abs(np.vstack([s["iqm_low"], s["iqm_high"]]) - s["iqm"].to_numpy())
+            ax.errorbar(xs, s["iqm"], yerr=np.nan_to_num(err), fmt="o", color=color, ms=4, capsize=2,
+                        label=label, zorder=3)
+        _runs(ax, sweep, names, xs, log, step, color)
+        if chosen in names:
+            j = names.index(chosen)
+            ax.plot(xs[j], s["iqm"].iloc[j], marker="*", ms=15, color=CHOSEN, mec="k", mew=0.6, ls="none", zorder=4)
+    spec = sweep.env_spec
+    kind = scored.how_chosen
+    ax.axvline(positions[value_label(cells[chosen][key])], color=CHOSEN, lw=1, alpha=0.6)
+    handles = [Line2D([], [], color=CHOSEN, marker="*", ms=11, mec="k", mew=0.6, lw=1,
+                      label=f"chosen ({kind}): {key}={value_label(cells[chosen][key])}")]
+    preset = sweep.preset_value(key)
+    x_preset = None if preset is None else positions.get(value_label(preset), as_number(preset) if numeric else None)
+    if x_preset is not None and not (log and x_preset <= 0):
+        ax.axvline(x_preset, color=PRESET, ls="--", lw=1)
+        handles.append(Line2D([], [], color=PRESET, ls="--", lw=1,
+                              label=f"preset ({sweep.spec.get('preset') or 'default'}): {key}={value_label(preset)}"))
+    sign = "≥" if spec.length_goal == "max" else "≤"
+    ax.axhline(spec.solved_length, color="k", ls=":", lw=0.9)
+    handles.append(Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
+    handles.append(Line2D([], [], color="0.4", marker="o", ls="none", alpha=0.5, ms=3, label="one run"))
+    if (~sweep.phase_rows("search")["finite"]).any():
+        handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4, label="non-finite run (excluded)"))
+    if log:
+        ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks(ticks, labels=[next(lab for lab, x in positions.items() if x == t) for t in ticks],
+                  rotation=30 if len(ticks) > 6 else 0)
+    runs = int(scores["runs"].max()) if len(scores) else 0
+    ax.set(xlabel=key + (" (log scale)" if log else ""), ylabel="converged episode length (steps)",
+           ylim=(0, spec.max_episode_steps * 1.05))
+    ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: sensitivity to {key}\n"
+                 f"IQM over a cell's finite runs ({runs} runs per cell) of the last-100-episode mean, bootstrap 95% CI", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, fontsize=7, loc="upper left",
+              bbox_to_anchor=(1.01, 1.0), frameon=False)
+    return fig
+
+
+def _grid_axis(sweep: Sweep, key: str) -> list[str]:
+    """A key's value labels in ascending order (numbers) or in the spec's order."""
+    values = list(dict.fromkeys(v[key] for v in sweep.cells.values()))
+    if all(as_number(v) is not None for v in values):
+        values = sorted(values, key=as_number)
+    return list(dict.fromkeys(value_label(v) for v in values))
+
+
+def heatmap_figure(sweep: Sweep, scored: Scored | None = None) -> Figure:
+    """IQM of converged length per cell of a two-key grid, annotated (IQM and CI), chosen/preset outlined."""
+    if len(sweep.keys) != 2:
+        raise ValueError(f"a heatmap needs a grid over two keys, not {len(sweep.keys)}")
+    scored = score_sweep(sweep) if scored is None else scored
+    scores, chosen = scored.scores, scored.chosen
+    key_y, key_x = sweep.keys
+    ys, xs = _grid_axis(sweep, key_y), _grid_axis(sweep, key_x)
+    where = {name: (ys.index(value_label(v[key_y])), xs.index(value_label(v[key_x]))) for name, v in sweep.cells.items()}
+    iqm = np.full((len(ys), len(xs)), np.nan)
+    for name, (i, j) in where.items():
+        iqm[i, j] = scores.loc[name, "iqm"]
+    spec = sweep.env_spec
+    fig = Figure(figsize=(1.2 * len(xs) + 2.8, 0.75 * len(ys) + 2.0), layout="constrained")
+    ax = fig.subplots()
+    cmap = "viridis" if spec.length_goal == "max" else "viridis_r"  # bright is better on either env
+    image = ax.imshow(np.ma.masked_invalid(iqm), cmap=cmap, origin="lower", aspect="auto",
+                      vmin=np.nanmin(iqm) if np.isfinite(iqm).any() else 0, vmax=np.nanmax(iqm) if np.isfinite(iqm).any() else 1)
+    for name, (i, j) in where.items():
+        s = scores.loc[name]
+        text = "no finite run" if np.isnan(s["iqm"]) else f"{s['iqm']:.1f}\n[{s['iqm_low']:.0f}, {s['iqm_high']:.0f}]"
+        shade = image.norm(s["iqm"]) if np.isfinite(s["iqm"]) else 0.0
+        dark = shade < 0.6 if spec.length_goal == "max" else shade > 0.4
+        ax.text(j, i, text, ha="center", va="center", fontsize=7.5, color="w" if dark else "k")
+    i, j = where[chosen]
+    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec=CHOSEN, lw=2.2))
+    handles = [Patch(fill=False, ec=CHOSEN, lw=2.2, label=f"chosen ({scored.how_chosen})")]
+    py, px = (value_label(sweep.preset_value(k)) for k in (key_y, key_x))
+    if py in ys and px in xs:
+        ax.add_patch(Rectangle((xs.index(px) - 0.45, ys.index(py) - 0.45), 0.9, 0.9, fill=False, ec="w",
+                               ls="--", lw=1.4))
+        handles.append(Patch(fc="0.55", ec="w", ls="--", lw=1.4, label=f"preset ({sweep.spec.get('preset') or 'default'})"))
+    ax.set_xticks(range(len(xs)), labels=xs)
+    ax.set_yticks(range(len(ys)), labels=ys)
+    ax.set(xlabel=key_x, ylabel=key_y)
+    ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: IQM of converged length [95% CI]\n(bright: better)", fontsize=9)
+    fig.colorbar(image, ax=ax, label="IQM of converged length (steps)")
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.14), ncol=2, fontsize=7, frameon=False)
+    return fig
+
+
+def top_cells(sweep: Sweep, scores: pd.DataFrame, chosen: str, top: int = TOP_CELLS) -> list[str]:
+    """The `top` best-ranked cells with finite runs, and the chosen cell if it is not among them."""
+    ranked = [c for c in scores.index if scores.loc[c, "runs_finite"] > 0][:top]
+    return ranked + ([chosen] if chosen not in ranked else [])
+
+
+def top_curves_figure(sweep: Sweep, scored: Scored | None = None, top: int = TOP_CELLS, band: str = "std") -> Figure:
+    """Learning curves (mean length per episode over runs, band) of the top cells, from cells/<name>/."""
+    scored = score_sweep(sweep) if scored is None else scored
+    scores, chosen = scored.scores, scored.chosen
+    series = []
+    for cell in top_cells(sweep, scores, chosen, top):
+        mark = " (chosen)" if cell == chosen else ""
+        label = f"#{scores.loc[cell, 'rank']} {cell}{mark}: IQM {scores.loc[cell, 'iqm']:.1f}"
+        series.append((label, load_experiment(sweep.cell_dir(cell))))
+    return curves_figure(series, band, f"{display_name(sweep.algo)} on {sweep.env}: top {len(series)} cells of the sweep")
+
+
+def plot_sweep(path: str | PathLike, out_dir: str | PathLike, band: str = "std",
+               top: int = TOP_CELLS) -> list[tuple[str, list[Path]]]:
+    """Every sweep figure of the folder `path` into `out_dir`: (title, [png, pdf]) for each."""
+    return draw_sweep(load_sweep(path), out_dir, band, top)
+
+
+def draw_sweep(sweep: Sweep, out_dir: str | PathLike, band: str = "std", top: int = TOP_CELLS,
+               scored: Scored | None = None) -> list[tuple[str, list[Path]]]:
+    """`plot_sweep` of a loaded sweep (scored once if `scored` is not given)."""
+    scored = score_sweep(sweep) if scored is None else scored
+    out, stem = Path(out_dir), _slug(f"sweep_{sweep.path.name}")
+    figures = [(f"Sensitivity to {key}", sensitivity_figure(sweep, key, scored), f"{stem}_sensitivity_{_slug(key)}")
+               for key in sweep.keys]
+    if len(sweep.keys) == 2 and sweep.spec.get("mode", "grid") == "grid":
+        figures.append((f"IQM over the {' x '.join(sweep.keys)} grid", heatmap_figure(sweep, scored),
+                        f"{stem}_heatmap"))
+    figures.append(("Learning curves of the top cells", top_curves_figure(sweep, scored, top, band),
+                    f"{stem}_curves_top"))
+    return [(title, save_figure(fig, out / name)) for title, fig, name in figures]

@@ -1,0 +1,171 @@
+"""Reading a sweep folder (sweep.yaml, sweep.parquet, ranking.json, cells/) for figures and the report.
+
+Layout (docs/architecture.md, "a sweep folder"): `DIR/sweep.yaml` the resolved spec, `DIR/sweep.parquet`
+one row per (cell, run) with phase "search" or "confirm", `DIR/cells/<name>/` and `DIR/confirm/<name>/`
+ordinary results folders, `DIR/ranking.json` the sweep's scores (optional here: without it the scores
+are computed from sweep.parquet by `sweep_scores`). Every problem is a one-line `GymlabError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from gymlab.envs.specs import EnvSpec, get_spec
+from gymlab.errors import GymlabError
+
+SPEC_FILE, ROWS_FILE, RANKING_FILE = "sweep.yaml", "sweep.parquet", "ranking.json"
+SPEC_KEYS = ("algo", "env", "runs", "episodes", "keys", "cells")
+ROW_COLUMNS = ("cell", "phase", "run", "converged_mean", "mean_all", "solved", "episodes_to_solve", "finite")
+
+
+def is_sweep(path: str | PathLike) -> bool:
+    """Whether `path` is a sweep folder (it holds sweep.yaml)."""
+    return (Path(path) / SPEC_FILE).is_file()
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweep:
+    """One sweep folder: the resolved spec, the per-(cell, run) rows and ranking.json (None if absent)."""
+
+    path: Path
+    spec: dict
+    rows: pd.DataFrame
+    ranking: dict | None
+
+    @property
+    def env(self) -> str:
+        return str(self.spec["env"])
+
+    @property
+    def algo(self) -> str:
+        return str(self.spec["algo"])
+
+    @property
+    def env_spec(self) -> EnvSpec:
+        return get_spec(self.env)
+
+    @property
+    def keys(self) -> list[str]:
+        """The swept keys, in the spec's order."""
+        return [str(k) for k in self.spec["keys"]]
+
+    @property
+    def cells(self) -> dict[str, dict[str, Any]]:
+        """{cell name: {key: value}} in the spec's order."""
+        return {str(c["name"]): dict(c["values"]) for c in self.spec["cells"]}
+
+    @property
+    def base(self) -> dict:
+        """The agent config every cell starts from (the preset's values)."""
+        base = self.spec.get("base") or self.spec.get("agent") or {}
+        return dict(base.get("agent", base)) if isinstance(base, dict) else {}
+
+    def preset_value(self, key: str) -> Any:
+        """The preset's value of a swept key (None if the base config does not hold it)."""
+        return self.base.get(key.removeprefix("agent."))
+
+    def phase_rows(self, phase: str) -> pd.DataFrame:
+        """The rows of one phase ("search" or "confirm")."""
+        return self.rows[self.rows["phase"] == phase]
+
+    def cell_dir(self, name: str, phase: str = "search") -> Path:
+        """The results folder of a cell: cells/<name> (search) or confirm/<name>."""
+        return self.path / ("cells" if phase == "search" else "confirm") / name
+
+
+def _fail(path: Path, what: str) -> GymlabError:
+    return GymlabError(f"{path}: {what}")
+
+
+def _read_spec(path: Path) -> dict:
+    """sweep.yaml, checked for the keys figures and the report need."""
+    file = path / SPEC_FILE
+    try:
+        spec = yaml.safe_load(file.read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise _fail(file, f"cannot read: {str(exc).strip().splitlines()[0]}") from None
+    if not isinstance(spec, dict):
+        raise _fail(file, "does not hold a mapping")
+    missing = [k for k in SPEC_KEYS if k not in spec]
+    if missing:
+        raise _fail(file, f"lacks the keys {', '.join(missing)}")
+    if not isinstance(spec["keys"], list) or not spec["keys"]:
+        raise _fail(file, "'keys' must be a non-empty list of swept keys")
+    cells = spec["cells"]
+    if not isinstance(cells, list) or not cells or not all(
+            isinstance(c, dict) and "name" in c and isinstance(c.get("values"), dict) for c in cells):
+        raise _fail(file, "'cells' must be a non-empty list of {name, values}")
+    for c in cells:
+        absent = [k for k in spec["keys"] if k not in c["values"]]
+        if absent:
+            raise _fail(file, f"cell {c['name']!r} has no value for {', '.join(map(str, absent))}")
+    try:
+        get_spec(str(spec["env"]))
+    except ValueError as exc:
+        raise _fail(file, str(exc)) from None
+    return spec
+
+
+def _read_rows(path: Path, spec: dict) -> pd.DataFrame:
+    """sweep.parquet, checked for the documented columns and for cells the spec names."""
+    file = path / ROWS_FILE
+    try:
+        rows = pd.read_parquet(file)
+    except FileNotFoundError:
+        raise _fail(path, f"missing {ROWS_FILE}; rerun the sweep command to resume") from None
+    except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ... for a damaged file
+        text = str(exc).strip().splitlines()
+        raise _fail(file, f"cannot read: {text[0] if text else type(exc).__name__}") from None
+    missing = [c for c in (*ROW_COLUMNS, *spec["keys"]) if c not in rows.columns]
+    if missing:
+        raise _fail(file, f"lacks the columns {', '.join(map(str, missing))}")
+    unknown = sorted(set(rows["cell"].astype(str)) - {str(c["name"]) for c in spec["cells"]})
+    if unknown:
+        raise _fail(file, f"has rows of cells sweep.yaml does not name: {', '.join(unknown[:3])}")
+    rows = rows.assign(cell=rows["cell"].astype(str), finite=rows["finite"].astype(bool),
+                       solved=rows["solved"].astype(bool))
+    return rows.sort_values(["phase", "cell", "run"], kind="stable").reset_index(drop=True)
+
+
+def _read_ranking(path: Path) -> dict | None:
+    """ranking.json as a dict, None if absent."""
+    file = path / RANKING_FILE
+    if not file.is_file():
+        return None
+    try:
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise _fail(file, f"cannot read: {str(exc).strip().splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise _fail(file, "does not hold a JSON object")
+    return data
+
+
+def load_sweep(path: str | PathLike) -> Sweep:
+    """Read and check a sweep folder; GymlabError (one line, naming the file) if it is damaged."""
+    path = Path(path)
+    if not path.is_dir():
+        raise GymlabError(f"{path}: no such sweep folder")
+    if not is_sweep(path):
+        raise _fail(path, f"not a sweep folder (no {SPEC_FILE})")
+    spec = _read_spec(path)
+    return Sweep(path, spec, _read_rows(path, spec), _read_ranking(path))
+
+
+def as_number(value: Any) -> float | None:
+    """`value` as a float if it is a real number or a numeric string (not a bool), else None."""
+    if isinstance(value, bool):
+        return None
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        return None
+    return number if math.isfinite(number) else None
