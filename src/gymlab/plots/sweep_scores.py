@@ -22,7 +22,6 @@ from gymlab.experiments import stats
 from gymlab.plots.sweep_folder import RANKING_FILE, Sweep
 
 RANKED_FIELDS = ("iqm", "iqm_ci", "mean", "mean_ci", "mean_all", "frac_unsolved", "frac_nonfinite", "rank")
-PROB_RESAMPLES = 2000
 
 
 def _cell_score(group: pd.DataFrame) -> dict[str, float]:
@@ -106,33 +105,45 @@ def sweep_scores(sweep: Sweep) -> pd.DataFrame:
     return _scores_from_ranking(sweep, counts.astype(int))
 
 
+def _prob_better(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+    """P(X > Y) + P(X = Y)/2 over all pairs along `axis`, batched over the other axes: the statistic of
+    `stats.probability_of_improvement` (higher is better), vectorised for the bootstrap."""
+    x, y = np.moveaxis(x, axis, -1)[..., :, None], np.moveaxis(y, axis, -1)[..., None, :]
+    return (x > y).mean(axis=(-2, -1)) + 0.5 * (x == y).mean(axis=(-2, -1))
+
+
 def prob_improvement_ci(x: np.ndarray, y: np.ndarray, higher_is_better: bool) -> tuple[float, float]:
     """Percentile bootstrap 95% CI of P(X better than Y), resampling paired runs (same run keys)."""
     if len(x) < 2 or np.ptp(np.concatenate([x, y])) == 0:
         return math.nan, math.nan
+    sign = 1.0 if higher_is_better else -1.0
     res = scipy.stats.bootstrap(
-        (x, y), lambda a, b: stats.probability_of_improvement(a, b, higher_is_better), paired=True,
-        vectorized=False, method="percentile", n_resamples=PROB_RESAMPLES, confidence_level=stats.CONFIDENCE,
+        (sign * np.asarray(x, float), sign * np.asarray(y, float)), _prob_better, paired=True, vectorized=True,
+        method="percentile", n_resamples=stats.BOOTSTRAP_RESAMPLES, batch=1000, confidence_level=stats.CONFIDENCE,
         rng=np.random.default_rng(stats.BOOTSTRAP_SEED))
     return float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 
-def _computed_confirmation(sweep: Sweep) -> dict | None:
-    """The confirm phase scored from sweep.parquet; None if it has no rows."""
+def _computed_confirmation(sweep: Sweep, best: str | None = None, runner: str | None = None) -> dict | None:
+    """The confirm phase scored from sweep.parquet (best and runner-up: the top two, unless named);
+    None if it has no rows."""
     rows = sweep.phase_rows("confirm")
     if rows.empty:
         return None
     hib = stats.higher_is_better(sweep.env_spec)
     table = score_rows(rows, hib)
-    best = table.index[0]
+    best = best or table.index[0]
+    if best not in table.index:  # named by ranking.json but absent from sweep.parquet's confirm rows
+        return {"best": best, "iqm": math.nan, "iqm_ci": (math.nan, math.nan), "runs": 0, "runner_up": runner,
+                "prob_improvement": None, "prob_ci": None, "source": "sweep.parquet"}
+    runner = runner or next((c for c in table.index if c != best), None)
     out = {"best": best, "iqm": table.loc[best, "iqm"], "iqm_ci": (table.loc[best, "iqm_low"], table.loc[best, "iqm_high"]),
-           "runs": int(table.loc[best, "runs_finite"]), "runner_up": None, "prob_improvement": None,
-           "prob_ci": None, "source": "sweep.parquet", "scores": table}
-    if len(table) > 1:
-        runner = table.index[1]
+           "runs": int(table.loc[best, "runs_finite"]), "runner_up": runner, "prob_improvement": None,
+           "prob_ci": None, "source": "sweep.parquet"}
+    if runner in table.index:
         finite = rows[rows["finite"]].pivot(index="run", columns="cell", values="converged_mean")[[best, runner]].dropna()
         x, y = finite[best].to_numpy(float), finite[runner].to_numpy(float)
-        out.update(runner_up=runner, prob_improvement=stats.probability_of_improvement(x, y, hib),
+        out.update(prob_improvement=stats.probability_of_improvement(x, y, hib),
                    prob_ci=prob_improvement_ci(x, y, hib), paired_runs=len(finite))
     return out
 
@@ -146,27 +157,27 @@ def _name(value: Any) -> str | None:
 
 def confirmation(sweep: Sweep) -> dict | None:
     """The confirmed best: {best, iqm, iqm_ci, runs, runner_up, prob_improvement, prob_ci, source};
-    ranking.json's choice when it records one, else computed from the confirm rows; None if none ran."""
-    computed = _computed_confirmation(sweep)
+    ranking.json's numbers where it records them, the rest computed from the confirm rows; None if no
+    confirm phase ran."""
     ranking = sweep.ranking or {}
     best = _name(ranking.get("confirmed_best"))
+    out = _computed_confirmation(sweep, best, _name(ranking.get("runner_up")))
     if best is None:
-        return computed
+        return out
+    out = out or {"best": best, "iqm": math.nan, "iqm_ci": (math.nan, math.nan), "runner_up": _name(
+        ranking.get("runner_up")), "prob_improvement": None, "prob_ci": None}
     entry = ranking["confirmed_best"] if isinstance(ranking["confirmed_best"], dict) else {}
-    prob = ranking.get("prob_improvement")
-    prob_entry = prob if isinstance(prob, dict) else {}
-    prob_value = prob_entry.get("value", prob_entry.get("p")) if prob_entry else prob
-    out = dict(computed or {})
-    out.update(best=best, source=RANKING_FILE, runner_up=_name(ranking.get("runner_up", out.get("runner_up"))))
+    out["source"] = RANKING_FILE
     if "iqm" in entry:
         out["iqm"] = float(entry["iqm"])
-    if entry.get("iqm_ci", entry.get("ci")) is not None or ranking.get("confirmed_best_ci") is not None:
-        out["iqm_ci"] = _pair(entry.get("iqm_ci", entry.get("ci", ranking.get("confirmed_best_ci"))))
-    if prob_value is not None:
-        out["prob_improvement"] = float(prob_value)
-        out["prob_ci"] = _pair(prob_entry.get("ci", ranking.get("prob_improvement_ci")))
-    out.setdefault("iqm", math.nan)
-    out.setdefault("iqm_ci", (math.nan, math.nan))
+    given_ci = entry.get("iqm_ci", entry.get("ci", ranking.get("confirmed_best_ci")))
+    if given_ci is not None:
+        out["iqm_ci"] = _pair(given_ci)
+    prob = ranking.get("prob_improvement")
+    value = prob.get("value", prob.get("p")) if isinstance(prob, dict) else prob
+    if value is not None:
+        out["prob_improvement"] = float(value)
+        out["prob_ci"] = _pair(prob.get("ci") if isinstance(prob, dict) else ranking.get("prob_improvement_ci"))
     return out
 
 

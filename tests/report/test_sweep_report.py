@@ -1,0 +1,181 @@
+"""The sweep section of `gymlab report` and `gymlab plot` on sweep folders; damaged sweep folders fail
+in one line with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pandas as pd
+import pytest
+import scipy.stats
+import typer
+import yaml
+from typer.testing import CliRunner
+
+from gymlab.experiments import stats
+from gymlab.report.build import write_report
+from gymlab.report.commands import register
+
+
+def hand_scores(folder, phase="search") -> dict[str, dict]:
+    """IQM, mean and their CIs, and the fractions, of each cell, computed here from sweep.parquet."""
+    rows = pd.read_parquet(folder / "sweep.parquet")
+    out = {}
+    for cell, g in rows[rows["phase"] == phase].groupby("cell"):
+        finite = g.loc[g["finite"], "converged_mean"].to_numpy()
+        out[cell] = {"iqm": scipy.stats.trim_mean(finite, 0.25), "iqm_ci": stats.bootstrap_ci(finite, statistic=stats.iqm),
+                     "mean": finite.mean(), "mean_ci": stats.bootstrap_ci(finite),
+                     "mean_all": g.loc[g["finite"], "mean_all"].mean(), "unsolved": 1 - g["solved"].mean(),
+                     "nonfinite": 1 - g["finite"].mean(), "finite": f"{len(finite)}/{len(g)}"}
+    return out
+
+
+def ci(value, pair) -> str:
+    return f"{value:.2f} [{pair[0]:.2f}, {pair[1]:.2f}]"
+
+
+@pytest.fixture(scope="module")
+def lr_report(lr_sweep, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep_report")
+    md, page = write_report([lr_sweep], out)
+    return md.read_text(), page.read_text(), json.loads((out / "summary.json").read_text()), out
+
+
+def test_ranking_table_holds_the_hand_computed_scores_best_first(lr_report, lr_sweep):
+    md, _, _, _ = lr_report
+    table = [line for line in md.splitlines() if line.startswith("| ") and "lr=" in line]
+    scores = hand_scores(lr_sweep)
+    order = sorted(scores, key=lambda c: -scores[c]["iqm"])  # CartPole: longer is better
+    assert [row.split(" | ")[1].removesuffix(" (chosen)") for row in table] == order
+    for rank, (row, cell) in enumerate(zip(table, order), 1):
+        s = scores[cell]
+        cols = [c.strip() for c in row.strip("|").split(" | ")]
+        assert cols[0] == str(rank) and cols[3] == s["finite"]
+        assert cols[4] == ci(s["iqm"], s["iqm_ci"]) and cols[5] == ci(s["mean"], s["mean_ci"])
+        assert cols[6:] == [f"{s['mean_all']:.2f}", f"{s['unsolved']:.2f}", f"{s['nonfinite']:.2f}"]
+    assert scores["lr=0.003"]["nonfinite"] == pytest.approx(2 / 6)
+
+
+def test_confirmed_best_with_its_ci_and_probability_of_improvement(lr_report, lr_sweep):
+    md, _, summary, _ = lr_report
+    confirm = hand_scores(lr_sweep, "confirm")
+    best, runner = sorted(confirm, key=lambda c: -confirm[c]["iqm"])
+    assert (best, runner) == ("lr=0.001", "lr=0.003")
+    rows = pd.read_parquet(lr_sweep / "sweep.parquet").query("phase == 'confirm' and finite")
+    paired = rows.pivot(index="run", columns="cell", values="converged_mean").dropna()
+    prob = stats.probability_of_improvement(paired[best], paired[runner])
+    assert f"Confirmed best (top cells re-run on fresh run keys" in md
+    assert f"{best}, IQM {ci(confirm[best]['iqm'], confirm[best]['iqm_ci'])}" in md
+    assert f"P(improvement) over the runner-up {runner}: {prob:.2f}" in md
+    assert "The preset's values (lr=0.0001) rank #4 of 4." in md
+    sweep = summary["sweeps"][0]
+    assert sweep["chosen"] == best and sweep["confirmed"]["runner_up"] == runner
+    assert sweep["confirmed"]["prob_improvement"] == pytest.approx(prob)
+
+
+def test_report_embeds_the_sweep_figures(lr_report):
+    md, page, _, out = lr_report
+    for name in ("sweep_lr_sensitivity_lr", "sweep_lr_curves_top"):
+        assert f"figures/{name}.png" in md and (out / "figures" / f"{name}.pdf").is_file()
+    assert page.count("data:image/png;base64,") == 2 and "<table>" in page
+
+
+def test_without_a_confirm_phase_the_winners_curse_is_named(grid_sweep, tmp_path):
+    md = write_report([grid_sweep], tmp_path)[0].read_text()
+    assert "No confirm phase ran" in md and "winner's curse" in md
+    scores = hand_scores(grid_sweep)
+    best = min(scores, key=lambda c: scores[c]["iqm"])  # Acrobot: shorter is better
+    assert f"| 1 | {best} (chosen) |" in md and "sweep_grid_heatmap.png" in md
+
+
+def test_ranking_json_is_used_when_present(lr_sweep, tmp_path):
+    folder = shutil.copytree(lr_sweep, tmp_path / "ranked")
+    cells = [{"cell": c, "iqm": 100.0 + i, "iqm_ci": [90.0 + i, 110.0 + i], "mean": 50.0, "mean_ci": [40, 60],
+              "mean_all": 30.0, "frac_unsolved": 0.5, "frac_nonfinite": 0.0, "rank": 4 - i}
+             for i, c in enumerate(["lr=0.0001", "lr=0.0003", "lr=0.001", "lr=0.003"])]
+    (folder / "ranking.json").write_text(json.dumps({"cells": cells, "confirmed_best": "lr=0.003",
+                                                     "prob_improvement": {"value": 0.61, "ci": [0.4, 0.8]}}))
+    md = write_report([folder], tmp_path / "out")[0].read_text()
+    assert "| 1 | lr=0.003 (chosen) | 0.003 | 4/6 | 103.00 [93.00, 113.00] | 50.00 [40.00, 60.00] | 30.00 |" in md
+    assert "scores from ranking.json" in md and "P(improvement) over the runner-up lr=0.001: 0.61 [0.40, 0.80]" in md
+    assert "Its CI contains 0.5" in md
+
+
+def test_a_sweep_beside_results_folders_adds_its_section(folders, lr_sweep, tmp_path):
+    md = write_report([folders[("dqn", "CartPole-v0")], lr_sweep], tmp_path)[0].read_text()
+    assert md.startswith("# gymlab reproduction report") and "## Sweep: DQN on CartPole-v0 (lr)" in md
+    assert "## Converged episode length: gymlab beside the study" in md
+
+
+@pytest.fixture(scope="module")
+def app():
+    app = typer.Typer()
+    register(app)
+    return app
+
+
+@pytest.mark.parametrize("command, made", [("report", "report.html"), ("plot", "sweep_lr_sensitivity_lr.png")])
+def test_cli_on_a_sweep_folder(app, lr_sweep, tmp_path, command, made):
+    res = CliRunner().invoke(app, [command, str(lr_sweep), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "out" / made).is_file()
+
+
+def _damage(kind: str, lr_sweep, tmp_path):
+    """A copy of the sweep folder broken in one way."""
+    folder = shutil.copytree(lr_sweep, tmp_path / kind)
+    spec = yaml.safe_load((folder / "sweep.yaml").read_text())
+    if kind == "bad-parquet":
+        (folder / "sweep.parquet").write_bytes(b"PAR1 not a parquet file")
+    elif kind == "no-parquet":
+        (folder / "sweep.parquet").unlink()
+    elif kind == "parquet-lacks-column":
+        pd.read_parquet(folder / "sweep.parquet").drop(columns="converged_mean").to_parquet(folder / "sweep.parquet")
+    elif kind == "parquet-unknown-cell":
+        rows = pd.read_parquet(folder / "sweep.parquet")
+        rows.assign(cell=np.where(rows.index == 0, "lr=9", rows["cell"])).to_parquet(folder / "sweep.parquet")
+    elif kind in ("spec-lacks-keys", "spec-lacks-cells", "cell-lacks-value", "bad-yaml", "unknown-env"):
+        if kind == "spec-lacks-keys":
+            del spec["keys"]
+        elif kind == "spec-lacks-cells":
+            del spec["cells"], spec["env"]
+        elif kind == "cell-lacks-value":
+            spec["cells"][1]["values"] = {}
+        elif kind == "unknown-env":
+            spec["env"] = "Pong-v5"
+        text = "keys: [unclosed\n" if kind == "bad-yaml" else yaml.safe_dump(spec)
+        (folder / "sweep.yaml").write_text(text)
+    elif kind == "bad-ranking":
+        (folder / "ranking.json").write_text("{not json")
+    elif kind == "ranking-lacks-cell":
+        (folder / "ranking.json").write_text(json.dumps({"cells": []}))
+    elif kind == "missing-cell-folder":
+        shutil.rmtree(folder / "cells" / "lr=0.001")
+    return folder
+
+
+KINDS = ["bad-parquet", "no-parquet", "parquet-lacks-column", "parquet-unknown-cell", "spec-lacks-keys",
+         "spec-lacks-cells", "cell-lacks-value", "bad-yaml", "unknown-env", "bad-ranking", "ranking-lacks-cell",
+         "missing-cell-folder"]
+
+
+@pytest.mark.parametrize("command", ["plot", "report"])
+@pytest.mark.parametrize("kind", KINDS)
+def test_a_damaged_sweep_folder_is_one_line_and_exit_2(app, lr_sweep, tmp_path, command, kind):
+    bad = _damage(kind, lr_sweep, tmp_path)
+    res = CliRunner().invoke(app, [command, str(bad), "--out", str(tmp_path / "out")])
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and str(bad) in lines[0], res.output
+    assert (bad / "sweep.yaml").exists()  # nothing of the folder was touched
+
+
+def test_the_gymlab_command_itself_exits_2(lr_sweep, tmp_path):
+    from gymlab.cli import main
+
+    bad = _damage("spec-lacks-keys", lr_sweep, tmp_path)
+    with pytest.raises(SystemExit) as exit_:
+        main(["report", str(bad), "--out", str(tmp_path / "out")])
+    assert exit_.value.code == 2
