@@ -171,13 +171,13 @@ def heatmap_figure(sweep: Sweep, scored: Scored | None = None) -> Figure:
         dark = shade < 0.6 if spec.length_goal == "max" else shade > 0.4
         ax.text(j, i, text, ha="center", va="center", fontsize=7.5, color="w" if dark else "k")
     i, j = where[chosen]
-    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec=CHOSEN, lw=2.2))
+    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec=CHOSEN, lw=2.2, clip_on=False, zorder=3))
     handles = [Patch(fill=False, ec=CHOSEN, lw=2.2, label=f"chosen ({scored.how_chosen})")]
     py, px = (value_label(sweep.preset_value(k)) for k in (key_y, key_x))
     if py in ys and px in xs:
         ax.add_patch(Rectangle((xs.index(px) - 0.45, ys.index(py) - 0.45), 0.9, 0.9, fill=False, ec="w",
                                ls="--", lw=1.4))
-        handles.append(Patch(fc="0.55", ec="w", ls="--", lw=1.4, label=f"preset ({sweep.spec.get('preset') or 'default'})"))
+        handles.append(Patch(fill=False, ec="0.4", ls="--", lw=1.4, label=f"preset ({sweep.spec.get('preset') or 'default'})"))
     ax.set_xticks(range(len(xs)), labels=xs)
     ax.set_yticks(range(len(ys)), labels=ys)
     ax.set(xlabel=key_x, ylabel=key_y)
