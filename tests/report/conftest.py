@@ -189,3 +189,9 @@ def grid_sweep(tmp_path_factory):
                        {"lr": [5e-4, 8e-4, 1e-3], "gamma": [0.99, 1.0]},
                        lambda v: lr_level(v) * (1.0 if v["gamma"] == 1.0 else 0.7), runs=5,
                        base={"lr": 8e-4, "gamma": 1.0, "hidden": [128]})
+
+
+@pytest.fixture
+def make_sweep():
+    """`write_sweep`, for tests that need their own sweep folders."""
+    return write_sweep

@@ -100,3 +100,23 @@ def test_plot_sweep_writes_every_figure(lr_sweep, grid_sweep, tmp_path):
     for _, (png, pdf) in lr + grid:
         assert png.read_bytes()[:4] == PNG_MAGIC and pdf.read_bytes()[:4] == PDF_MAGIC
     assert (tmp_path / "sweep_grid_heatmap.png").is_file()
+
+
+def test_a_random_search_draws_points_with_error_bars_and_no_heatmap(grid_sweep, tmp_path):
+    sweep = load_sweep(grid_sweep)
+    random = dataclasses.replace(sweep, spec={**sweep.spec, "mode": "random"})
+    ax = sensitivity_figure(random, "lr").axes[0]
+    assert not [line for line in ax.get_lines() if line.get_label().startswith("IQM")]  # no joining line
+    assert len(ax.containers) == 2  # one error-bar series per gamma
+    assert [t for t, _ in plot_sweep(grid_sweep, tmp_path)][2] == "IQM over the lr x gamma grid"
+
+
+def test_a_categorical_key_gets_category_positions(make_sweep, tmp_path):
+    folder = make_sweep(tmp_path / "opt", "dqn", "CartPole-v0", {"optimizer": ["adam", "sgd"]},
+                         lambda v: 0.9 if v["optimizer"] == "adam" else 0.4, runs=4, episodes=120,
+                         base={"optimizer": "adam", "lr": 1e-4})
+    ax = sensitivity_figure(load_sweep(folder), "optimizer").axes[0]
+    assert ax.get_xscale() == "linear"
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["adam", "sgd"]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "chosen (best IQM): optimizer=adam" in labels and "preset (study): optimizer=adam" in labels
