@@ -73,6 +73,28 @@ def _runs(ax, sweep: Sweep, cells: list[str], xs: np.ndarray, log: bool, step: f
                        alpha=0.35 if finite else 0.7, lw=0 if finite else 0.8, zorder=2)
 
 
+def _marks(ax, sweep: Sweep, key: str, scored: Scored, positions: dict[str, float], log: bool,
+           numeric: bool) -> list[Line2D]:
+    """Vertical lines at the chosen and the preset's value, the solved line; their legend handles."""
+    spec, cells, chosen = sweep.env_spec, sweep.cells, scored.chosen
+    ax.axvline(positions[value_label(cells[chosen][key])], color=CHOSEN, lw=1, alpha=0.6)
+    handles = [Line2D([], [], color=CHOSEN, marker="*", ms=11, mec="k", mew=0.6, lw=1,
+                      label=f"chosen ({scored.how_chosen}): {key}={value_label(cells[chosen][key])}")]
+    preset = sweep.preset_value(key)
+    x_preset = None if preset is None else positions.get(value_label(preset), as_number(preset) if numeric else None)
+    if x_preset is not None and not (log and x_preset <= 0):
+        ax.axvline(x_preset, color=PRESET, ls="--", lw=1)
+        handles.append(Line2D([], [], color=PRESET, ls="--", lw=1,
+                              label=f"preset ({sweep.spec.get('preset') or 'default'}): {key}={value_label(preset)}"))
+    sign = "≥" if spec.length_goal == "max" else "≤"
+    ax.axhline(spec.solved_length, color="k", ls=":", lw=0.9)
+    handles.append(Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
+    handles.append(Line2D([], [], color="0.4", marker="o", ls="none", alpha=0.5, ms=3, label="one run"))
+    if (~sweep.phase_rows("search")["finite"]).any():
+        handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4, label="non-finite run (excluded)"))
+    return handles
+
+
 def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> Figure:
     """Converged length against one swept key: IQM with CI band per line, runs as points, marks."""
     scored = score_sweep(sweep) if scored is None else scored
@@ -106,27 +128,12 @@ def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> 
             j = names.index(chosen)
             ax.plot(xs[j], s["iqm"].iloc[j], marker="*", ms=15, color=CHOSEN, mec="k", mew=0.6, ls="none", zorder=4)
     spec = sweep.env_spec
-    kind = scored.how_chosen
-    ax.axvline(positions[value_label(cells[chosen][key])], color=CHOSEN, lw=1, alpha=0.6)
-    handles = [Line2D([], [], color=CHOSEN, marker="*", ms=11, mec="k", mew=0.6, lw=1,
-                      label=f"chosen ({kind}): {key}={value_label(cells[chosen][key])}")]
-    preset = sweep.preset_value(key)
-    x_preset = None if preset is None else positions.get(value_label(preset), as_number(preset) if numeric else None)
-    if x_preset is not None and not (log and x_preset <= 0):
-        ax.axvline(x_preset, color=PRESET, ls="--", lw=1)
-        handles.append(Line2D([], [], color=PRESET, ls="--", lw=1,
-                              label=f"preset ({sweep.spec.get('preset') or 'default'}): {key}={value_label(preset)}"))
-    sign = "≥" if spec.length_goal == "max" else "≤"
-    ax.axhline(spec.solved_length, color="k", ls=":", lw=0.9)
-    handles.append(Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
-    handles.append(Line2D([], [], color="0.4", marker="o", ls="none", alpha=0.5, ms=3, label="one run"))
-    if (~sweep.phase_rows("search")["finite"]).any():
-        handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4, label="non-finite run (excluded)"))
+    handles = _marks(ax, sweep, key, scored, positions, log, numeric)
     if log:
         ax.set_xscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())
-    ax.set_xticks(ticks, labels=[next(lab for lab, x in positions.items() if x == t) for t in ticks],
-                  rotation=30 if len(ticks) > 6 else 0)
+    names_at = {x: lab for lab, x in positions.items()}
+    ax.set_xticks(ticks, labels=[names_at[t] for t in ticks], rotation=30 if len(ticks) > 6 else 0)
     runs = int(scores["runs"].max()) if len(scores) else 0
     ax.set(xlabel=key + (" (log scale)" if log else ""), ylabel="converged episode length (steps)",
            ylim=(0, spec.max_episode_steps * 1.05))
