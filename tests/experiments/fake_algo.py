@@ -73,12 +73,14 @@ class BatchedTrainer:
         self.init = jax.jit(jax.vmap(trainer._init))
         self._runs = {}
         self.calls = 0
+        self.sizes: list[int] = []  # the n of every run_episodes call, in order
         self.before_chunk = None  # tests: a function called with the chunk index before it runs
 
     def run_episodes(self, carries, n):
         if self.before_chunk is not None:
             self.before_chunk(self.calls)
         self.calls += 1
+        self.sizes.append(n)
         if n not in self._runs:
             self._runs[n] = jax.jit(jax.vmap(lambda c: self.trainer._run(c, n)))
         return self._runs[n](carries)

@@ -44,7 +44,7 @@ def load(path: str | Path) -> Results:
         raise ExperimentError(f"{folder} is not a gymlab results folder (no config.yaml)")
     config = load_yaml_config(folder / "config.yaml")
     metadata = _load_json(folder / "metadata.json")
-    if not (folder / "records.parquet").is_file():
+    if not (folder / "records.parquet").is_file() or metadata.get("status") != "complete":
         done = metadata.get("episodes_done", 0)
         raise ExperimentError(
             f"{folder} is not finished ({done} of {config.get('episodes', '?')} episodes); "

@@ -3,14 +3,15 @@
 After every chunk the carries of all runs and the records so far go to one safetensors file,
 `DIR/checkpoint/state.safetensors`, written atomically; a run killed at any moment (even SIGKILL)
 resumes from the last finished chunk and, because every chunk is the same compiled program on the same
-inputs, ends with records and parameters bit-identical to an uninterrupted run. When all episodes are
-done the final files are written (records.parquet, params/, summary.json, metadata.json last) and the
-checkpoint is removed.
+inputs, ends with records and parameters bit-identical to an uninterrupted run. Checkpoints are only
+taken at chunk boundaries (multiples of chunk_episodes): a short last chunk goes straight to the final
+files. When all episodes are done the final files are written (records.parquet, params/, summary.json,
+continuation.safetensors, metadata.json last) and the checkpoint is removed; continuation.safetensors
+lets the same experiment with a larger `episodes` continue it (experiments/continuation.py).
 """
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import shutil
 import time
@@ -19,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.experiments import _io, _trees, backend, records as records_mod
+from gymlab.experiments import _io, _trees, backend, continuation, records as records_mod
 from gymlab.experiments import config as config_mod
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
 from gymlab.experiments.metadata import CompileClock, machine, now, versions
+from gymlab.experiments.progress import Say, progress_bar
 
 CHECKPOINT_DIR = "checkpoint"
 CHECKPOINT_FILE = "state.safetensors"
@@ -58,16 +60,26 @@ def folder_status(out: Path) -> str:
 
 
 def run_experiment(
-    exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False
+    exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False,
+    tensorboard: str | Path | None = None,
 ) -> Path:
-    """Train (or resume, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
+    """Train (or resume, continue, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
-    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder.
-    Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
+    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder; a
+    folder whose config differs from `exp_config` only by fewer `episodes` is continued to the new
+    budget (experiments/continuation.py). Ctrl-C saves the finished chunks and raises TrainingInterrupted
+    (whose message says how to resume). With `tensorboard` (a folder), every run's scalars are written
+    there after every chunk (experiments/tensorboard.py), also for a folder found complete.
     """
     out = Path(out_dir)
-    say = _Say(quiet)
-    if _prepare_folder(out, exp_config) == "complete":
+    say = Say(quiet)
+    tb = _tensorboard_module() if tensorboard is not None else None
+    if tb is not None:
+        tb.check_folder(tensorboard, exp_config)
+    status = _prepare_folder(out, exp_config)
+    if status == "complete":
+        if tb is not None:
+            tb.export_tensorboard(out, tensorboard)
         say(f"{out} is already complete; nothing to train (results: {out / 'records.parquet'})")
         return out
     session_start, compile_start = time.perf_counter(), CompileClock.seconds()
@@ -76,6 +88,8 @@ def run_experiment(
     batch = backend.batched(trainer)
     runs, episodes, chunk = exp_config["runs"], exp_config["episodes"], exp_config["chunk_episodes"]
     carries = batch.init(backend.run_keys(exp_config["seed"], runs))
+    if status == "continue":
+        _start_continuation(out, exp_config)
     carries, state = _load_checkpoint(out, carries)
     if state.done:
         say(f"resuming {out} at episode {state.done} of {episodes}")
@@ -87,51 +101,93 @@ def run_experiment(
         return (state.wall_time_s + time.perf_counter() - session_start,
                 state.compile_time_s + CompileClock.seconds() - compile_start)
 
-    title = f"{exp_config['algo']} {exp_config['env']}, {runs} runs"
-    with _progress_bar(progress and not quiet, title, episodes, state.done) as advance:
-        try:
-            while state.done < episodes:
-                n = min(chunk, episodes - state.done)
-                carries, chunk_records = batch.run_episodes(carries, n)
-                chunk_records = {k: np.asarray(v) for k, v in _device_get(chunk_records).items()}
+    log = tb.TensorBoardLog(tensorboard, exp_config) if tb is not None else None
+    boundary = None  # (carries, episode) at the last chunk boundary, when a short last chunk follows it
+    try:
+        if log is not None and state.chunks:  # what an earlier session may not have written yet
+            log.write(records_mod.concat_chunks(state.chunks), 0)
+        title = f"{exp_config['algo']} {exp_config['env']}, {runs} runs"
+        with progress_bar(progress and not quiet, title, episodes, state.done) as advance:
+            try:
+                while state.done < episodes:
+                    n = min(chunk, episodes - state.done)
+                    if n < chunk:
+                        boundary = (_host_copy(carries), state.done)
+                    carries, chunk_records = batch.run_episodes(carries, n)
+                    chunk_records = {k: np.asarray(v) for k, v in _device_get(chunk_records).items()}
+                    with _io.deferred_sigint():
+                        state.chunks.append(chunk_records)
+                        state.done += n
+                        if n == chunk:  # a checkpoint is always at a chunk boundary (continuation.py)
+                            _save_checkpoint(out, carries, state, *elapsed())
+                    if log is not None:
+                        log.write(chunk_records, state.done - n)
+                        log.flush()
+                    advance(n)
+            except KeyboardInterrupt:
                 with _io.deferred_sigint():
-                    state.chunks.append(chunk_records)
-                    state.done += n
-                    _save_checkpoint(out, carries, state, *elapsed())
-                advance(n)
-        except KeyboardInterrupt:
-            with _io.deferred_sigint():
-                wall, compile_s = elapsed()
-                _write_metadata(out, exp_config, "interrupted", state, wall, compile_s)
-            raise TrainingInterrupted(
-                f"interrupted after {state.done} of {episodes} episodes (saved); "
-                f"run the same command with --out {out} to resume"
-            ) from None
-    with _io.deferred_sigint():
-        _finish(out, exp_config, trainer, carries, state, *elapsed())
+                    wall, compile_s = elapsed()
+                    _write_metadata(out, exp_config, "interrupted", state, wall, compile_s)
+                raise TrainingInterrupted(
+                    f"interrupted after {state.done} of {episodes} episodes (saved); "
+                    f"run the same command with --out {out} to resume"
+                ) from None
+        with _io.deferred_sigint():
+            _finish(out, exp_config, trainer, carries, state, boundary, *elapsed())
+    finally:
+        if log is not None:
+            log.close()
     say(f"done: {out}")
     return out
 
 
+def _tensorboard_module() -> Any:
+    """experiments/tensorboard.py, imported only when TensorBoard output is asked for."""
+    from gymlab.experiments import tensorboard
+
+    return tensorboard
+
+
 def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
-    """Check `out` against `exp_config` (writing config.yaml into a new folder); its folder_status."""
+    """Check `out` against `exp_config` (writing config.yaml into a new or partial folder whose budget
+    grows); its folder_status, or "continue" for a complete folder to continue to more episodes."""
     status = folder_status(out)
     if status == "foreign":
         raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
     if status in ("complete", "partial"):
         saved = config_mod.load_yaml_config(out / "config.yaml")
         differ = config_mod.config_differences(saved, exp_config)
-        if differ:
+        grows = continuation.check_extension(out, saved, exp_config, differ)
+        if differ and not grows:
             shown = ", ".join(differ[:5]) + (f" and {len(differ) - 5} more" if len(differ) > 5 else "")
             raise ExperimentError(
                 f"{out} holds a different experiment (differs in {shown}); choose another --out"
             )
         for stale in out.rglob(f".*{_io.TMP_SUFFIX}"):
             stale.unlink(missing_ok=True)
+        if grows and status == "complete":
+            return "continue"
+        if grows:  # a partial folder: its checkpoint is at a chunk boundary, the new budget follows on
+            _io.write_yaml(out / "config.yaml", exp_config)
         return status
     out.mkdir(parents=True, exist_ok=True)
     _io.write_yaml(out / "config.yaml", exp_config)
     return "new"
+
+
+def _start_continuation(out: Path, exp_config: dict[str, Any]) -> None:
+    """Make the checkpoint a complete folder continues from, then mark the folder partial (continuation.py)."""
+    carries, recs, done, meta = continuation.load(out, exp_config["runs"])
+    state = _Progress(chunks=[recs], done=done, wall_time_s=float(meta.get("wall_time_s") or 0.0),
+                      compile_time_s=float(meta.get("compile_time_s") or 0.0),
+                      sessions=int(meta.get("sessions") or 0), started_at=str(meta.get("started_at", "")))
+    _save_checkpoint(out, carries, state, state.wall_time_s, state.compile_time_s)
+    continuation.mark_running(out, exp_config, meta, done)
+
+
+def _host_copy(carries: Any) -> dict[str, np.ndarray]:
+    """The carries as flattened host arrays, copied (kept while later chunks run)."""
+    return {k: np.array(v, copy=True) for k, v in _trees.flatten(_device_get(carries)).items()}
 
 
 def _device_get(tree: Any) -> Any:
@@ -178,9 +234,10 @@ def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
     return carries, state
 
 
-def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Progress, wall: float,
-            compile_s: float) -> None:
-    """Write the final files (metadata last, marking the folder complete) and drop the checkpoint."""
+def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Progress,
+            boundary: tuple[dict[str, np.ndarray], int] | None, wall: float, compile_s: float) -> None:
+    """Write the final files (the continuation state at the last chunk boundary, metadata last, marking
+    the folder complete) and drop the checkpoint."""
     from gymlab.experiments import results, stats
 
     host = _device_get(carries)
@@ -195,6 +252,7 @@ def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Pro
     summary = stats.summarize(results.Results(config=exp_config, metadata=meta, records=frame))
     summary["wall_time_s"] = meta["wall_time_s"]
     _io.write_json(out / "summary.json", summary)
+    continuation.save(out, *(boundary or (_trees.flatten(host), state.done)))
     _io.write_json(out / "metadata.json", meta)
     shutil.rmtree(out / CHECKPOINT_DIR, ignore_errors=True)
 
@@ -239,33 +297,3 @@ def _read_json(path: Path) -> dict:
     except (OSError, ValueError):
         return {}
     return data if isinstance(data, dict) else {}
-
-
-
-class _Say:
-    """Status lines on stderr unless quiet."""
-
-    def __init__(self, quiet: bool):
-        self.quiet = quiet
-
-    def __call__(self, message: str) -> None:
-        if not self.quiet:
-            from rich.console import Console
-
-            Console(stderr=True, highlight=False).print(message, markup=False, soft_wrap=True)
-
-
-@contextlib.contextmanager
-def _progress_bar(enabled: bool, title: str, total: int, completed: int):
-    """A rich progress bar on stderr counting the episodes (of every run at once) with ETA; yields advance(k)."""
-    if not enabled:
-        yield lambda k: None
-        return
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
-               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
-    with Progress(*columns, console=Console(stderr=True), transient=False) as bar:
-        task = bar.add_task(title, total=total, completed=completed)
-        yield lambda k: bar.advance(task, k)
