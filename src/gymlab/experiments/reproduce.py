@@ -92,8 +92,13 @@ def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | 
 
 
 def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
-              episodes: int | None = None, ablations: bool = True, quiet: bool = False) -> dict[str, Path]:
-    """Run (or resume) every planned experiment under `out`, then draw the figures and write the report."""
+              episodes: int | None = None, ablations: bool = True, quiet: bool = False,
+              tensorboard: str | Path | None = None) -> dict:
+    """Run (or resume) every planned experiment under `out`, then draw the figures and write the report.
+
+    With `tensorboard`, experiment OUT/<folder> writes its events to TENSORBOARD/<folder>. Returns
+    {"report_md", "report_html", "figures": paths, "folders": every experiment's folder}.
+    """
     from gymlab.report.build import write_report
 
     out = Path(out)
@@ -103,9 +108,10 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
             print(f"[{i}/{len(items)}] {exp_config['algo']} on {exp_config['env']} "
                   f"({exp_config['preset']}, {folder}): {exp_config['runs']} runs x {exp_config['episodes']} episodes",
                   flush=True)
-        run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet)
+        run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet,
+                       tensorboard=Path(tensorboard) / folder if tensorboard is not None else None)
     study_dirs = [out / f for f, _, label in items if label is None]
     ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
     command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None
     md, html = write_report(study_dirs, out, ablation_dirs=ablation_dirs, command=command)
-    return {"report_md": md, "report_html": html, "figures": out / "figures"}
+    return {"report_md": md, "report_html": html, "figures": out / "figures", "folders": [out / f for f, _, _ in items]}

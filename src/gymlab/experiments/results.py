@@ -3,6 +3,8 @@
     from gymlab.experiments import results
     res = results.load("results/dqn-CartPole-v0")      # Results(config, metadata, records, ...)
     res.records                                         # pandas DataFrame, one row per (run, episode)
+    res.curves()                                        # per episode: mean, std, count over runs
+    res.evaluate(episodes=100)                          # greedy evaluation, one row per run
     params = results.load_params("results/dqn-CartPole-v0", run=0)   # nested dict of numpy arrays
 
 `records` columns: run, episode (both from 0), length, return, cum_steps, loss, value_mean, finite, and
@@ -33,6 +35,25 @@ class Results:
     records: pd.DataFrame
     summary: dict = dataclasses.field(default_factory=dict)
     path: Path | None = None
+
+    def curves(self) -> pd.DataFrame:
+        """Per episode (the index, from 0): mean, std (ddof 1) and count over runs of length and return,
+        as columns length_mean, length_std, length_count, return_mean, return_std, return_count."""
+        table = self.records.groupby("episode", sort=True)[["length", "return"]].agg(["mean", "std", "count"])
+        table.columns = [f"{column}_{stat}" for column, stat in table.columns]
+        return table
+
+    def evaluate(self, episodes: int = 100, seed: int = 0) -> pd.DataFrame:
+        """Greedy evaluation of every run's final parameters over `episodes` episodes (one row per run:
+        mean/std/min/max length, mean return); see experiments/evaluate.py."""
+        from gymlab.experiments import evaluate
+
+        if self.path is None:
+            raise ExperimentError("these results have no folder (path) to evaluate")
+        try:
+            return evaluate.evaluate(self.path, episodes=episodes, seed=seed)
+        except ValueError as e:
+            raise ExperimentError(first_line(e)) from None
 
 
 def load(path: str | Path) -> Results:

@@ -48,8 +48,17 @@ def _draw_series(ax_steps, ax_len, exp: Experiment, label: str, band: str, color
     ax_len.fill_between(episode, curve["lower"], curve["upper"], color=color, alpha=0.25, lw=0)
 
 
-def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str = "std", title: str = "") -> list[Path]:
-    """Figure of the (label, experiment) series, all on one env, saved as stem.png and stem.pdf."""
+def save_figure(fig: Figure, stem: Path) -> list[Path]:
+    """`fig` saved as stem.png and stem.pdf (folders made); the two paths."""
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+    fig.savefig(paths[0], dpi=DPI)
+    fig.savefig(paths[1])
+    return paths
+
+
+def curves_figure(series: Sequence[tuple[str, Experiment]], band: str = "std", title: str = "") -> Figure:
+    """The study's two-panel figure of the (label, experiment) series, all on one env."""
     if band not in BANDS:
         raise ValueError(f"band must be one of {', '.join(BANDS)}, not {band!r}")
     envs = {exp.env for _, exp in series}
@@ -71,11 +80,12 @@ def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str 
     for ax in (ax_steps, ax_len):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    paths = [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
-    fig.savefig(paths[0], dpi=DPI)
-    fig.savefig(paths[1])
-    return paths
+    return fig
+
+
+def draw_curves(series: Sequence[tuple[str, Experiment]], stem: Path, band: str = "std", title: str = "") -> list[Path]:
+    """`curves_figure` of the series saved as stem.png and stem.pdf."""
+    return save_figure(curves_figure(series, band, title), stem)
 
 
 def _unique(stem: str, taken: set[str]) -> str:
