@@ -76,3 +76,20 @@ def test_plot_and_report_on_saved_folders(reproduced, tmp_path):
     several = CliRunner().invoke(app, ["report", *dirs, "--out", str(tmp_path / "rep")])
     assert several.exit_code == 0, several.output
     assert (tmp_path / "rep" / "report.html").is_file()
+
+
+def test_the_python_api_returns_every_experiment_and_writes_tensorboard(reproduced, tmp_path):
+    import sys
+    from pathlib import Path
+
+    import gymlab
+
+    sys.path.insert(0, str(Path(__file__).parent / "experiments"))
+    from exp_helpers import assert_events_match_records
+
+    made = gymlab.reproduce(reproduced, runs=2, ablation_runs=1, episodes=4, quiet=True, tensorboard=tmp_path / "tb")
+    expected = [p.folder for p in STUDY_PLAN] + [f"ablations/{p.folder}" for p in ABLATION_PLAN]
+    assert list(made.results) == expected and made.report_md == reproduced / "report.md"
+    for folder, res in made.results.items():
+        assert isinstance(res, gymlab.Results) and res.path == reproduced / folder
+        assert_events_match_records(tmp_path / "tb" / folder, res.records)
