@@ -31,7 +31,8 @@ def test_import_gymlab_is_light_and_the_api_is_at_the_top(trained_api_folder):
     code = ("import sys, gymlab; assert 'jax' not in sys.modules and 'pandas' not in sys.modules; "
             "assert {'train', 'load', 'reproduce', 'Results', 'GymlabError'} <= set(dir(gymlab)); "
             f"res = gymlab.load({str(trained_api_folder)!r}); assert 'jax' not in sys.modules, 'load imported JAX'; "
-            "assert isinstance(res, gymlab.Results) and issubclass(gymlab.GymlabError, Exception); print(len(res.records))")
+            "assert isinstance(res, gymlab.Results) and issubclass(gymlab.GymlabError, Exception); "
+            "print(len(res.records))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "12"

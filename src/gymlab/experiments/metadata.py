@@ -80,3 +80,21 @@ def _cpu_model() -> str:
 def now() -> str:
     """The current UTC time, ISO 8601, to the second."""
     return datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+
+
+def experiment_metadata(exp_config: dict, status: str, state: Any, wall: float, compile_s: float) -> dict:
+    """The contents of metadata.json; `state` is the runner's progress (done, sessions, started_at)."""
+    return {
+        "status": status,
+        "episodes_done": state.done,
+        "episodes": exp_config["episodes"],
+        "runs": exp_config["runs"],
+        "seed": exp_config["seed"],
+        "versions": versions(),
+        "machine": machine(),
+        "wall_time_s": round(wall, 3),
+        "compile_time_s": round(compile_s, 3),
+        "sessions": state.sessions,
+        "started_at": state.started_at,
+        "updated_at": now(),
+    }

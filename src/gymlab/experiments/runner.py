@@ -23,7 +23,7 @@ import numpy as np
 from gymlab.experiments import _io, _trees, backend, continuation, records as records_mod
 from gymlab.experiments import config as config_mod
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
-from gymlab.experiments.metadata import CompileClock, machine, now, versions
+from gymlab.experiments.metadata import CompileClock, experiment_metadata, now
 from gymlab.experiments.progress import Say, progress_bar
 
 CHECKPOINT_DIR = "checkpoint"
@@ -102,28 +102,13 @@ def run_experiment(
                 state.compile_time_s + CompileClock.seconds() - compile_start)
 
     log = tb.TensorBoardLog(tensorboard, exp_config) if tb is not None else None
-    boundary = None  # (carries, episode) at the last chunk boundary, when a short last chunk follows it
     try:
         if log is not None and state.chunks:  # what an earlier session may not have written yet
             log.write(records_mod.concat_chunks(state.chunks), 0)
         title = f"{exp_config['algo']} {exp_config['env']}, {runs} runs"
         with progress_bar(progress and not quiet, title, episodes, state.done) as advance:
             try:
-                while state.done < episodes:
-                    n = min(chunk, episodes - state.done)
-                    if n < chunk:
-                        boundary = (_host_copy(carries), state.done)
-                    carries, chunk_records = batch.run_episodes(carries, n)
-                    chunk_records = {k: np.asarray(v) for k, v in _device_get(chunk_records).items()}
-                    with _io.deferred_sigint():
-                        state.chunks.append(chunk_records)
-                        state.done += n
-                        if n == chunk:  # a checkpoint is always at a chunk boundary (continuation.py)
-                            _save_checkpoint(out, carries, state, *elapsed())
-                    if log is not None:
-                        log.write(chunk_records, state.done - n)
-                        log.flush()
-                    advance(n)
+                carries, boundary = _run_chunks(out, batch, carries, state, (episodes, chunk), log, elapsed, advance)
             except KeyboardInterrupt:
                 with _io.deferred_sigint():
                     wall, compile_s = elapsed()
@@ -139,6 +124,30 @@ def run_experiment(
             log.close()
     say(f"done: {out}")
     return out
+
+
+def _run_chunks(out: Path, batch: Any, carries: Any, state: _Progress, budget: tuple[int, int], log: Any,
+                elapsed: Any, advance: Any) -> tuple[Any, tuple[dict[str, np.ndarray], int] | None]:
+    """Train chunks until `budget` = (episodes, chunk_episodes), with a checkpoint at every chunk boundary
+    and the new records to `log`; (carries, the boundary's (carries, episode) if a short chunk followed it)."""
+    episodes, chunk = budget
+    boundary = None
+    while state.done < episodes:
+        n = min(chunk, episodes - state.done)
+        if n < chunk:
+            boundary = (_host_copy(carries), state.done)
+        carries, chunk_records = batch.run_episodes(carries, n)
+        chunk_records = {k: np.asarray(v) for k, v in _device_get(chunk_records).items()}
+        with _io.deferred_sigint():
+            state.chunks.append(chunk_records)
+            state.done += n
+            if n == chunk:  # a checkpoint is always at a chunk boundary (continuation.py)
+                _save_checkpoint(out, carries, state, *elapsed())
+        if log is not None:
+            log.write(chunk_records, state.done - n)
+            log.flush()
+        advance(n)
+    return carries, boundary
 
 
 def _tensorboard_module() -> Any:
@@ -248,7 +257,7 @@ def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Pro
         _io.write_arrays(results.params_path(out, run), one, metadata={"run": str(run)})
     frame = records_mod.to_frame(records_mod.concat_chunks(state.chunks))
     _io.write_atomic(out / "records.parquet", lambda tmp: frame.to_parquet(tmp, index=False))
-    meta = _metadata(exp_config, "complete", state, wall, compile_s)
+    meta = experiment_metadata(exp_config, "complete", state, wall, compile_s)
     summary = stats.summarize(results.Results(config=exp_config, metadata=meta, records=frame))
     summary["wall_time_s"] = meta["wall_time_s"]
     _io.write_json(out / "summary.json", summary)
@@ -267,25 +276,7 @@ def _take(tree: Any, run: int) -> Any:
 def _write_metadata(out: Path, exp_config: dict, status: str, state: _Progress, wall: float,
                     compile_s: float) -> None:
     """Write metadata.json with `status` ("running" or "interrupted")."""
-    _io.write_json(out / "metadata.json", _metadata(exp_config, status, state, wall, compile_s))
-
-
-def _metadata(exp_config: dict, status: str, state: _Progress, wall: float, compile_s: float) -> dict:
-    """The contents of metadata.json."""
-    return {
-        "status": status,
-        "episodes_done": state.done,
-        "episodes": exp_config["episodes"],
-        "runs": exp_config["runs"],
-        "seed": exp_config["seed"],
-        "versions": versions(),
-        "machine": machine(),
-        "wall_time_s": round(wall, 3),
-        "compile_time_s": round(compile_s, 3),
-        "sessions": state.sessions,
-        "started_at": state.started_at,
-        "updated_at": now(),
-    }
+    _io.write_json(out / "metadata.json", experiment_metadata(exp_config, status, state, wall, compile_s))
 
 
 def _read_json(path: Path) -> dict:
