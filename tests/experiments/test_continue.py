@@ -96,3 +96,14 @@ def test_real_algorithms_continue_bit_identically(tmp_path, algo):
     out = run(config(algo, episodes=5, chunk=2, runs=2), tmp_path / "continued")
     run(config(algo, episodes=8, chunk=2, runs=2), out)
     assert_same_results(fresh, out)
+
+
+def test_the_same_command_with_more_episodes_continues(cli, fake, tmp_path):
+    args = ["train", "fake", "CartPole-v0", "--runs", "2", "--set", "chunk_episodes=3", "--quiet"]
+    assert cli([*args, "--episodes", "7", "--out", tmp_path / "fresh"])[0] == 0
+    assert cli([*args, "--episodes", "4", "--out", tmp_path / "exp"])[0] == 0
+    code, _, err = cli([*args, "--episodes", "7", "--out", tmp_path / "exp"])
+    assert code == 0, err
+    assert_same_results(tmp_path / "fresh", tmp_path / "exp")
+    code, _, err = cli([*args, "--episodes", "5", "--out", tmp_path / "exp"])
+    assert code == 2 and err.startswith("error: ") and "not fewer" in err and err.count("\n") == 1
