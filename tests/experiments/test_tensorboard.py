@@ -84,3 +84,22 @@ def test_events_of_another_experiment_are_refused(fake, tmp_path):
     with pytest.raises(GymlabError, match=r"holds TensorBoard events of another experiment \(differs in agent.lr\)"):
         run(config(lr=0.3), tmp_path / "b", tensorboard=tb)
     assert not (tmp_path / "b").exists() and event_files(tb) == files
+
+
+def test_a_record_cut_off_by_a_kill_is_written_once_more(fake, tmp_path):
+    """SIGKILL can cut an event file mid-record: the reader skips it and the next session rewrites it."""
+    tb = tmp_path / "tb"
+    out = run(config(), tmp_path / "exp", tensorboard=tb)
+    for file in tb.rglob("*tfevents*"):
+        file.write_bytes(file.read_bytes()[:-5])
+    export_tensorboard(out, tb)
+    assert_events_match_records(tb, results.load(out).records)
+
+
+def test_without_the_tensorboard_extra_it_is_a_one_line_error(fake, tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "tensorboard.summary.writer.event_file_writer", None)  # import fails
+    with pytest.raises(GymlabError, match=r"needs the tensorboard extra: pip install 'gymlab\[tensorboard\]'"):
+        run(config(), tmp_path / "exp", tensorboard=tmp_path / "tb")
+    assert list(tmp_path.iterdir()) == []
