@@ -6,10 +6,47 @@ Gymnasium (NumPy classes; neither JAX nor, until you import it, Gymnasium is imp
     import gymnasium, gymlab
     gymnasium.register_envs(gymlab)          # the Gymnasium 1.x idiom; a no-op beyond the import
     env = gymnasium.make("gymlab/CartPole-v0")
+
+The Python API:
+
+    res = gymlab.train("reinforce", "CartPole-v0", runs=4, episodes=300)   # a Results
+    res.plot(); res.curves(); res.summary; res.evaluate()
+    res = gymlab.load("runs/reinforce-CartPole-v0-...")
+
+`train`, `load`, `reproduce`, `Results` (gymlab.workflows.api) and `GymlabError` are imported on first
+use, so `import gymlab` stays light and does not import JAX.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 from gymlab.envs.registry import register_on_import as _register_on_import
 
 __version__ = "0.1.0"
 
+_LAZY = {
+    "train": "gymlab.workflows.api",
+    "load": "gymlab.workflows.api",
+    "reproduce": "gymlab.workflows.api",
+    "Results": "gymlab.workflows.api",
+    "GymlabError": "gymlab.errors",
+}
+
+__all__ = ["__version__", *_LAZY]
+
 _register_on_import()
+
+
+def __getattr__(name: str) -> Any:
+    """The lazy attributes of `_LAZY`, imported (and cached here) on first access."""
+    if name not in _LAZY:
+        raise AttributeError(f"module 'gymlab' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_LAZY[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

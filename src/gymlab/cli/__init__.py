@@ -2,6 +2,7 @@
 
     train.py    train                      inspect.py  evaluate, render, presets
     report.py   plot, report               validate.py validate        reproduce.py  reproduce
+    export.py   export (TensorBoard)
 
 Importing it imports no JAX (`gymlab --help` and `gymlab presets` start fast); commands that compute
 set up JAX first (`_common.jax_command`). Errors: see `_common`.
@@ -25,7 +26,7 @@ except ImportError:  # pragma: no cover
     from click import ClickException as _UsageError
 
 import gymlab  # noqa: E402
-from gymlab.cli import inspect, reproduce, report, train, validate  # noqa: E402
+from gymlab.cli import export, inspect, reproduce, report, train, validate  # noqa: E402
 from gymlab.cli._common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, error  # noqa: E402
 
 app = typer.Typer(
@@ -52,7 +53,7 @@ def _root(
     """Multi-seed REINFORCE and DQN baselines on CartPole and Acrobot, compiled with JAX."""
 
 
-for _group in (train, inspect, reproduce, report, validate):
+for _group in (train, inspect, reproduce, report, validate, export):
     _group.register(app)
 
 

@@ -17,13 +17,15 @@ def reproduce(
     ablation_runs: Annotated[int, typer.Option(min=0, help="Runs per ablation variant (0: no ablation).")] = 5,
     episodes: Annotated[int | None, typer.Option(min=1, help="Cap every episode budget (for a quick look).")] = None,
     seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="Experiment seed; run i uses (S, i).")] = 0,
+    tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write TensorBoard events, "
+                                                     "DIR/<experiment folder>/run_NNN (extra: gymlab[tensorboard]).")] = None,
     quiet: Quiet = False,
 ) -> None:
     """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
     from gymlab.workflows.reproduce import reproduce as run_reproduction
 
     made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
-                            ablations=ablation_runs > 0, quiet=quiet)
+                            ablations=ablation_runs > 0, quiet=quiet, tensorboard=tensorboard)
     typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
 
 

@@ -27,6 +27,8 @@ def train(
                                                   "Rerunning the same command on it resumes.")] = None,
     print_config: Annotated[bool, typer.Option("--print-config",
                                                help="Print the resolved config as YAML and exit.")] = False,
+    tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write every run's scalars "
+                                                     "as TensorBoard events to DIR (extra: gymlab[tensorboard]).")] = None,
     quiet: Quiet = False,
     json_out: Json = False,
 ) -> None:
@@ -42,7 +44,9 @@ def train(
         return
     out = out or Path("results") / f"{algo}-{env}-{exp_config['preset']}"
     before = runner.folder_status(out)
-    runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet)
+    if before == "complete" and _saved_episodes(out) != exp_config["episodes"]:
+        before = "partial"  # a larger budget continues the complete folder
+    runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet, tensorboard=tensorboard)
     res = results.load(out)
     if json_out:
         emit_json({"out": str(out), "already_complete": before == "complete", "resumed": before == "partial",
@@ -51,6 +55,16 @@ def train(
         rows = [(k, v) for k, v in result_rows(res.summary).items()]
         print_table(f"result of {out} ({res.summary.get('runs')} runs x {res.summary.get('episodes')} episodes)",
                     ("", "value"), rows)
+
+
+def _saved_episodes(out: Path) -> Any:
+    """The episode budget in `out`'s config.yaml (None if unreadable: the runner reports that)."""
+    from gymlab.experiments.config import load_yaml_config
+
+    try:
+        return load_yaml_config(out / "config.yaml").get("episodes")
+    except (OSError, ValueError):
+        return None
 
 
 def result_rows(summary: dict[str, Any]) -> dict[str, str]:
