@@ -8,19 +8,29 @@ so a second run of the same experiment does not compile again.
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
 DEFAULT_CACHE_DIR = Path(os.environ.get("GYMLAB_CACHE_DIR", Path.home() / ".cache" / "gymlab" / "jax"))
+_COUNT_FLAG = "--xla_force_host_platform_device_count"
+# Thread pools that would otherwise size themselves to the whole machine, not to a worker's share.
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def configure(host_devices: int | None = None, cache_dir: str | os.PathLike | None = None) -> None:
-    """Expose `host_devices` CPU devices (default: all cores) and enable the persistent compile cache."""
+    """Expose `host_devices` CPU devices (default: all cores) and enable the persistent compile cache.
+
+    An explicit `host_devices` replaces a device count inherited in XLA_FLAGS (a Ray worker inherits
+    its driver's); without one an inherited count is kept.
+    """
     if "jax" not in sys.modules:
         count = host_devices or os.cpu_count() or 1
         flags = os.environ.get("XLA_FLAGS", "")
-        if "xla_force_host_platform_device_count" not in flags:
-            os.environ["XLA_FLAGS"] = f"{flags} --xla_force_host_platform_device_count={count}".strip()
+        if host_devices is not None:
+            flags = re.sub(rf"{_COUNT_FLAG}=\S*", "", flags)
+        if _COUNT_FLAG not in flags:
+            os.environ["XLA_FLAGS"] = " ".join(f"{flags} {_COUNT_FLAG}={count}".split())
     import jax
 
     cache = Path(cache_dir) if cache_dir is not None else DEFAULT_CACHE_DIR
@@ -28,3 +38,9 @@ def configure(host_devices: int | None = None, cache_dir: str | os.PathLike | No
         cache.mkdir(parents=True, exist_ok=True)
         jax.config.update("jax_compilation_cache_dir", str(cache))
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+def limit_threads(cpus: int) -> None:
+    """Size the BLAS/OpenMP thread pools to `cpus` (XLA's own pool follows the CPU affinity)."""
+    for var in _THREAD_VARS:
+        os.environ[var] = str(cpus)

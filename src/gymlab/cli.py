@@ -41,6 +41,14 @@ EXIT_INTERRUPTED = 130
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars or status lines.")]
 Json = Annotated[bool, typer.Option("--json", help="Print a machine-readable JSON summary on stdout.")]
 Dir = Annotated[Path, typer.Argument(help="A results folder written by `gymlab train`.", show_default=False)]
+Backend = Annotated[str, typer.Option("--backend", metavar="local|ray",
+                                      help="Where the runs train: local (this process) or ray (a Ray cluster, "
+                                           "work units of runs; needs gymlab[ray]).")]
+Address = Annotated[str | None, typer.Option("--address", metavar="HOST:PORT",
+                                             help="Ray cluster to join (default: RAY_ADDRESS, else a local "
+                                                  "Ray instance is started).", show_default=False)]
+CpusPerUnit = Annotated[int, typer.Option("--num-cpus-per-unit", min=1, metavar="N",
+                                          help="Ray: CPUs (= JAX host devices) per work unit.")]
 
 
 def _error(message: str) -> None:
@@ -111,11 +119,14 @@ def train(
                                                   "Rerunning the same command on it resumes.")] = None,
     print_config: Annotated[bool, typer.Option("--print-config",
                                                help="Print the resolved config as YAML and exit.")] = False,
+    backend: Backend = "local",
+    address: Address = None,
+    num_cpus_per_unit: CpusPerUnit = 1,
     quiet: Quiet = False,
     json_out: Json = False,
 ) -> None:
     """Train ALGO on ENV for several runs; results, checkpoints and resume in --out."""
-    from gymlab.experiments import _io, results, runner
+    from gymlab.experiments import _io, results, runner, units
     from gymlab.experiments.config import parse_set, resolve_config
 
     overrides = parse_set(set_ or [])
@@ -126,7 +137,8 @@ def train(
         return
     out = out or Path("results") / f"{algo}-{env}-{exp_config['preset']}"
     before = runner.folder_status(out)
-    runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet)
+    with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+        runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet, backend=where)
     if json_out:
         res = results.load(out)
         _emit_json({"out": str(out), "already_complete": before == "complete", "resumed": before == "partial",
@@ -206,13 +218,18 @@ def reproduce(
     ablation_runs: Annotated[int, typer.Option(min=0, help="Runs per ablation variant (0: no ablation).")] = 5,
     episodes: Annotated[int | None, typer.Option(min=1, help="Cap every episode budget (for a quick look).")] = None,
     seed: Annotated[int, typer.Option(min=0, help="Experiment seed; run i uses (S, i).")] = 0,
+    backend: Backend = "local",
+    address: Address = None,
+    num_cpus_per_unit: CpusPerUnit = 1,
     quiet: Quiet = False,
 ) -> None:
     """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
+    from gymlab.experiments import units
     from gymlab.experiments.reproduce import reproduce as run_reproduction
 
-    made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
-                            ablations=ablation_runs > 0, quiet=quiet)
+    with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+        made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
+                                ablations=ablation_runs > 0, quiet=quiet, backend=where)
     typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
 
 

@@ -7,6 +7,7 @@ small fake algorithm here).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 
@@ -31,13 +32,13 @@ def batched(trainer: Any) -> Any:
     return BatchedTrainer(trainer)
 
 
-def run_keys(seed: int, runs: int) -> Any:
-    """The PRNG keys of runs 0..runs-1, stacked; run i depends on (seed, i) alone."""
+def run_keys(seed: int, runs: int | Sequence[int]) -> Any:
+    """The PRNG keys of runs 0..runs-1 (or of the run indices given), stacked; run i depends on (seed, i) alone."""
     import jax.numpy as jnp
 
     from gymlab import agents
 
-    return jnp.stack([agents.run_key(seed, i) for i in range(runs)])
+    return jnp.stack([agents.run_key(seed, i) for i in (range(runs) if isinstance(runs, int) else runs)])
 
 
 def make_env(env_id: str) -> tuple[Any, Any]:

@@ -16,6 +16,7 @@ import dataclasses
 import shlex
 import sys
 from pathlib import Path
+from typing import Any
 
 from gymlab.experiments import config as config_mod
 from gymlab.experiments.runner import run_experiment
@@ -92,8 +93,11 @@ def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | 
 
 
 def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
-              episodes: int | None = None, ablations: bool = True, quiet: bool = False) -> dict[str, Path]:
-    """Run (or resume) every planned experiment under `out`, then draw the figures and write the report."""
+              episodes: int | None = None, ablations: bool = True, quiet: bool = False,
+              backend: Any = None) -> dict[str, Path]:
+    """Run (or resume) every planned experiment under `out`, then draw the figures and write the report.
+
+    `backend` trains each experiment's runs (default: this process; see units.open_backend)."""
     from gymlab.report.build import write_report
 
     out = Path(out)
@@ -103,7 +107,7 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
             print(f"[{i}/{len(items)}] {exp_config['algo']} on {exp_config['env']} "
                   f"({exp_config['preset']}, {folder}): {exp_config['runs']} runs x {exp_config['episodes']} episodes",
                   flush=True)
-        run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet)
+        run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet, backend=backend)
     study_dirs = [out / f for f, _, label in items if label is None]
     ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
     command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None

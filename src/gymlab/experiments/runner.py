@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.experiments import _io, _trees, backend, records as records_mod
+from gymlab.experiments import _io, _trees, records as records_mod, units
 from gymlab.experiments import config as config_mod
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
 from gymlab.experiments.metadata import CompileClock, machine, now, versions
@@ -58,12 +58,15 @@ def folder_status(out: Path) -> str:
 
 
 def run_experiment(
-    exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False
+    exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False,
+    backend: Any = None,
 ) -> Path:
     """Train (or resume, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
     Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder.
     Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
+    `backend` is where the runs train (units.LocalBackend(), the default, or a ray_backend.RayBackend);
+    the folder and its checkpoints are the same for every backend, so one can resume another's.
     """
     out = Path(out_dir)
     say = _Say(quiet)
@@ -71,11 +74,10 @@ def run_experiment(
         say(f"{out} is already complete; nothing to train (results: {out / 'records.parquet'})")
         return out
     session_start, compile_start = time.perf_counter(), CompileClock.seconds()
-    algo = backend.get_algo(exp_config["algo"])
-    trainer = algo.make_trainer(config_mod.agent_config(exp_config), exp_config["env"])
-    batch = backend.batched(trainer)
+    trainer = units.make_trainer(exp_config)
+    session = (backend or units.LocalBackend()).session(exp_config, trainer)
     runs, episodes, chunk = exp_config["runs"], exp_config["episodes"], exp_config["chunk_episodes"]
-    carries = batch.init(backend.run_keys(exp_config["seed"], runs))
+    carries = session.init()
     carries, state = _load_checkpoint(out, carries)
     if state.done:
         say(f"resuming {out} at episode {state.done} of {episodes}")
@@ -92,7 +94,7 @@ def run_experiment(
         try:
             while state.done < episodes:
                 n = min(chunk, episodes - state.done)
-                carries, chunk_records = batch.run_episodes(carries, n)
+                carries, chunk_records = session.advance(carries, n)
                 chunk_records = {k: np.asarray(v) for k, v in _device_get(chunk_records).items()}
                 with _io.deferred_sigint():
                     state.chunks.append(chunk_records)
@@ -171,7 +173,9 @@ def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
         raise ExperimentError(f"cannot read the checkpoint {path} ({first_line(e)}); remove it to start over") from None
     carry_arrays = {k.removeprefix("carry/"): v for k, v in arrays.items() if k.startswith("carry/")}
     restored = _trees.restore_like(template, carry_arrays, f"checkpoint {path}")
-    carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding), restored, template)
+    # placed like the template's device arrays; a backend with host (numpy) carries keeps them on the host
+    carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding) if isinstance(ref, jax.Array)
+                           else saved, restored, template)
     recs = {k.removeprefix("records/"): v for k, v in arrays.items() if k.startswith("records/")}
     if recs:
         state.chunks = [recs]

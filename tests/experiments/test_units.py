@@ -1,0 +1,39 @@
+"""Splitting an experiment's runs into work units (no Ray needed)."""
+
+from __future__ import annotations
+
+import pytest
+
+from gymlab.experiments import units
+from gymlab.experiments.errors import ExperimentError
+
+
+@pytest.mark.parametrize("runs,workers,size", [(20, 2, 5), (20, 3, 5), (23, 4, 5), (4, 8, 1), (7, 2, 2), (1, 5, 10)])
+def test_units_cover_every_run_once_in_whole_granules(runs, workers, size):
+    split = units.split_runs(runs, workers, size)
+    assert [i for r in split for i in r] == list(range(runs))
+    assert len(split) <= workers
+    assert all(len(r) % size == 0 for r in split[:-1])  # only the last unit may hold a partial granule
+    assert max(len(r) for r in split) - min(len(r) for r in split) <= size  # as even as whole granules allow
+
+
+def test_granules_hold_whole_vmap_groups_per_device():
+    from gymlab.agents.batch import VMAP_GROUP
+
+    assert units.granule("vmap", 2) == 2 * VMAP_GROUP and units.granule("map", 2) == 2
+
+
+def test_the_compile_group_ignores_runs_episodes_and_seed():
+    from gymlab.experiments.config import resolve_config
+
+    a = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "3"), ("seed", "1")])
+    b = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "5"), ("episodes", "7")])
+    c = resolve_config("dqn", "CartPole-v0", overrides=[("lr", "0.123")])
+    assert units.compile_group(a) == units.compile_group(b) != units.compile_group(c)
+
+
+def test_an_unknown_backend_or_an_address_without_ray_is_refused():
+    with pytest.raises(ExperimentError, match="unknown backend 'slurm'"), units.open_backend("slurm"):
+        pass
+    with pytest.raises(ExperimentError, match="--address needs --backend ray"), units.open_backend("local", "h:1"):
+        pass

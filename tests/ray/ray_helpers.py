@@ -1,0 +1,113 @@
+"""Processes in a loopback-only network namespace (`unshare -n`, then `ip link set lo up`), and the
+process tree a test must see gone after gymlab exits."""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import functools
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+HERE = Path(__file__).parent
+SCENARIOS = HERE / "scenarios.py"
+# The CLI through interrupted_cli.py, so GYMLAB_TEST_MODE=slow can slow its local chunks down.
+CLI = [sys.executable, str(HERE.parent / "experiments" / "interrupted_cli.py")]
+TWO_DEVICES = "--xla_force_host_platform_device_count=2"
+
+
+@functools.cache
+def netns_problem() -> str | None:
+    """Why no loopback-only namespace can be made here, or None when one can."""
+    if shutil.which("unshare") is None or shutil.which("ip") is None:
+        return "needs the unshare and ip commands (util-linux, iproute2)"
+    probe = subprocess.run(netns_command(["ip", "-o", "link"]), capture_output=True, text=True)
+    if probe.returncode != 0:
+        return f"cannot make a private network namespace ({probe.stderr.strip()[:200]}); needs root or CAP_SYS_ADMIN"
+    links = [line.split(":")[1].strip() for line in probe.stdout.splitlines()]
+    if links != ["lo"]:
+        return f"the namespace holds {links}, not loopback alone"
+    return None
+
+
+def require_netns() -> None:
+    """Skip the calling test, with the reason, when Ray could not be confined to loopback."""
+    pytest.importorskip("ray")
+    problem = netns_problem()
+    if problem:
+        pytest.skip(f"Ray tests run only in a loopback-only network namespace: {problem}")
+
+
+def netns_command(args: list[str]) -> list[str]:
+    """`args` run inside a fresh network namespace with loopback up (exec: the pid stays the same)."""
+    return ["unshare", "-n", "bash", "-c", 'ip link set lo up && exec "$@"', "netns", *map(str, args)]
+
+
+def env(**extra: str) -> dict[str, str]:
+    """This environment with two JAX host devices (the layout every backend in these tests gets)."""
+    return {**os.environ, "XLA_FLAGS": TWO_DEVICES, "RAY_USAGE_STATS_ENABLED": "0", **extra}
+
+
+def scenario(name: str, *args, timeout: float = 400, **extra_env: str) -> dict:
+    """Run scenarios.py NAME ARGS in a namespace; its JSON report (the test fails on a non-zero exit)."""
+    proc = subprocess.run(netns_command([sys.executable, SCENARIOS, name, *args]), capture_output=True,
+                          text=True, timeout=timeout, env=env(**extra_env))
+    assert proc.returncode == 0, f"scenario {name} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}"
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def descendants(pid: int) -> set[int]:
+    """Every live process below `pid` (read from /proc)."""
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = set(), [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            if child not in found:
+                found.add(child)
+                todo.append(child)
+    return found
+
+
+def alive(pid: int) -> bool:
+    """Whether `pid` is a running (not zombie) process."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def episodes_saved(out: Path) -> int:
+    """Episodes in a results folder's checkpoint (0 when there is none yet)."""
+    from safetensors import safe_open
+
+    try:
+        with safe_open(str(out / "checkpoint" / "state.safetensors"), framework="numpy") as f:
+            return int(f.metadata()["episodes_done"])
+    except Exception:  # not written yet, or being replaced
+        return 0
+
+
+@contextlib.contextmanager
+def exclusive(lock: Path):
+    """Hold an flock on `lock` (made with its folder) while the block runs: one process at a time."""
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        yield
+
+
+def read_json(path: Path) -> dict:
+    return json.loads(Path(path).read_text())

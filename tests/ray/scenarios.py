@@ -1,0 +1,86 @@
+"""What the Ray tests run inside a loopback-only network namespace (see ray_helpers.scenario).
+
+    python scenarios.py same ROOT   local references, the same experiments on Ray (2 workers of 2 CPUs),
+                                    and ROOT/partial-reinforce (started locally, killed) finished on Ray
+    python scenarios.py kill ROOT   DQN on Ray (2 workers of 1 CPU) with its workers killed mid-unit (one
+                                    by ray.kill, one by SIGKILL), then the same experiment not killed
+
+Prints one JSON line (what the workers were, what was killed); the test compares the folders.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+from gymlab import _jax_setup
+
+_jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout: 2 devices, like the workers
+
+from gymlab.experiments.config import resolve_config  # noqa: E402
+from gymlab.experiments.runner import run_experiment  # noqa: E402
+from gymlab.experiments.units import make_trainer, open_backend  # noqa: E402
+
+from ray_helpers import episodes_saved  # noqa: E402
+
+
+def config(algo: str, runs: int, episodes: int, chunk: int, *extra: tuple[str, str]) -> dict:
+    overrides = [("runs", str(runs)), ("episodes", str(episodes)), ("chunk_episodes", str(chunk)), *extra]
+    return resolve_config(algo, "CartPole-v0", overrides=overrides)
+
+
+# the same experiments as test_ray_backend's TRAIN_RF and TRAIN_DQN
+SAME = {"reinforce": config("reinforce", 20, 6, 2), "dqn": config("dqn", 4, 60, 3)}
+
+
+def workers_info(backend) -> list[dict]:
+    return backend.ray.get([a.info.remote() for a in backend.actors])
+
+
+def same(root: Path) -> dict:
+    for algo, cfg in SAME.items():
+        run_experiment(cfg, root / f"local-{algo}", progress=False, quiet=True)
+    with open_backend("ray", num_cpus_per_unit=2, num_cpus=4, quiet=True) as backend:
+        units = {}
+        for algo, cfg in SAME.items():
+            units[algo] = [list(r) for r in backend.session(cfg, make_trainer(cfg)).unit_runs]
+            run_experiment(cfg, root / f"ray-{algo}", progress=False, quiet=True, backend=backend)
+        resumed_from = episodes_saved(root / "partial-reinforce")
+        run_experiment(SAME["reinforce"], root / "partial-reinforce", progress=False, quiet=True, backend=backend)
+        return {"workers": workers_info(backend), "units": units, "resumed_from": resumed_from}
+
+
+def kill(root: Path) -> dict:
+    """Both workers killed at once while the second (last, shorter) chunk runs: worker 0 by ray.kill,
+    worker 1 by SIGKILL. An empty compile cache (GYMLAB_CACHE_DIR, set by the test) makes that chunk
+    compile for seconds in each worker, so the kills land inside units."""
+    cfg = config("dqn", 4, 5, 3)
+    out = root / "killed"
+    seen = {}
+    with open_backend("ray", num_cpus_per_unit=1, num_cpus=2, quiet=True) as backend:
+
+        def killer():
+            while episodes_saved(out) < 3:
+                time.sleep(0.005)
+            seen.update(pids=list(backend.pids), saved=episodes_saved(out),
+                        complete=(out / "records.parquet").exists())
+            backend.ray.kill(backend.actors[0], no_restart=False)
+            os.kill(backend.pids[1], signal.SIGKILL)
+
+        thread = threading.Thread(target=killer, daemon=True)
+        thread.start()
+        run_experiment(cfg, out, progress=False, quiet=True, backend=backend)
+        thread.join(timeout=5)
+        seen["pids_after"] = [w["pid"] for w in workers_info(backend)]
+        run_experiment(cfg, root / "uninterrupted", progress=False, quiet=True, backend=backend)
+    return seen
+
+
+if __name__ == "__main__":
+    name, root = sys.argv[1], Path(sys.argv[2])
+    print(json.dumps({"same": same, "kill": kill}[name](root)), flush=True)

@@ -1,0 +1,120 @@
+"""gymlab on a real local Ray (in a loopback-only network namespace): the same bits as the local backend,
+resume across backends, workers killed mid-unit, Ctrl-C on the driver, an unreachable cluster."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from exp_helpers import assert_same_results
+from ray_helpers import (CLI, alive, descendants, env, episodes_saved, exclusive, netns_command, read_json,
+                         require_netns, scenario)
+
+TRAIN_RF = ["train", "reinforce", "CartPole-v0", "--runs", "20", "--episodes", "6", "--set", "chunk_episodes=2",
+            "--quiet"]
+TRAIN_DQN = ["train", "dqn", "CartPole-v0", "--runs", "4", "--episodes", "60", "--set", "chunk_episodes=3", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def same_root(tmp_path_factory):
+    """Local references, Ray runs of the same experiments, and a local run killed then finished on Ray:
+    made once per test session (pytest-xdist workers share it, under a lock)."""
+    require_netns()
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "ray-same"
+    with exclusive(root.with_suffix(".lock")):
+        if not (root / "report.json").exists():
+            partial = root / "partial-reinforce"
+            proc = subprocess.Popen([*CLI, *TRAIN_RF, "--out", partial], env=env(GYMLAB_TEST_MODE="slow"),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            deadline = time.monotonic() + 240
+            while episodes_saved(partial) < 2 and proc.poll() is None and time.monotonic() < deadline:
+                time.sleep(0.02)
+            proc.kill()
+            proc.wait()
+            assert 2 <= episodes_saved(partial) < 6, "the local run was not killed part-way"
+            (root / "report.json").write_text(json.dumps(scenario("same", root)))
+    return root, read_json(root / "report.json")
+
+
+@pytest.mark.parametrize("algo", ["reinforce", "dqn"])
+def test_runs_trained_on_ray_equal_the_local_backend_bit_for_bit(same_root, algo):
+    root, report = same_root
+    assert [w["devices"] for w in report["workers"]] == [2, 2]  # the local backend's layout
+    assert len(report["units"][algo]) == 2  # split over both workers
+    assert_same_results(root / f"local-{algo}", root / f"ray-{algo}")
+    assert read_json(root / f"ray-{algo}" / "metadata.json")["status"] == "complete"
+
+
+def test_a_run_started_locally_and_killed_finishes_on_ray_bit_identical(same_root):
+    root, report = same_root
+    assert 2 <= report["resumed_from"] < 6
+    assert not (root / "partial-reinforce" / "checkpoint").exists()
+    assert_same_results(root / "local-reinforce", root / "partial-reinforce")
+
+
+def test_workers_killed_mid_unit_are_retried_and_nothing_is_lost_or_duplicated(tmp_path):
+    """One worker stopped by ray.kill, the other by SIGKILL of its process, both inside a unit."""
+    require_netns()
+    seen = scenario("kill", tmp_path, GYMLAB_CACHE_DIR=str(tmp_path / "empty-compile-cache"))
+    assert seen["saved"] == 3 and not seen["complete"]  # killed while the second (last) chunk was running
+    assert all(a != b for a, b in zip(seen["pids"], seen["pids_after"]))  # both actors were restarted
+    records = pd.read_parquet(tmp_path / "killed" / "records.parquet")
+    assert len(records) == 4 * 5 and not records.duplicated(["run", "episode"]).any()
+    assert_same_results(tmp_path / "uninterrupted", tmp_path / "killed")
+
+
+def test_ctrl_c_on_the_driver_saves_the_finished_chunks_and_leaves_no_ray_process(same_root):
+    """Then the folder is finished on the local backend: the same bits as the uninterrupted local run."""
+    root, _ = same_root
+    out = root / "interrupted-dqn"
+    driver = subprocess.Popen(netns_command([*CLI, *TRAIN_DQN, "--out", out, "--backend", "ray",
+                                             "--num-cpus-per-unit", "2"]),
+                              env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while episodes_saved(out) < 3 and driver.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    ray_processes = descendants(driver.pid)  # Ray's own processes and gymlab's worker
+    driver.send_signal(signal.SIGINT)
+    _, err = driver.communicate(timeout=120)
+    assert driver.returncode == 130, err
+    assert "interrupted after" in err and len(ray_processes) >= 3
+    assert read_json(out / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(out) < 60
+    deadline = time.monotonic() + 30
+    while any(alive(p) for p in ray_processes) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not [p for p in ray_processes if alive(p)]
+    done = subprocess.run([*CLI, *TRAIN_DQN, "--out", out], env=env(), capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert_same_results(root / "local-dqn", out)
+
+
+@pytest.mark.parametrize("how", ["--address", "RAY_ADDRESS"])
+def test_an_unreachable_cluster_gives_one_line_and_exit_2(tmp_path, how):
+    require_netns()
+    args = [*TRAIN_RF, "--backend", "ray", "--out", tmp_path / "never"]
+    extra = {"RAY_ADDRESS": "127.0.0.1:9"} if how == "RAY_ADDRESS" else {}
+    args += ["--address", "127.0.0.1:9"] if how == "--address" else []
+    proc = subprocess.run(netns_command([*CLI, *args]), env=env(**extra), capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: cannot reach the Ray cluster at 127.0.0.1:9")
+    assert not (tmp_path / "never").exists()
+
+
+def test_without_the_ray_extra_the_backend_names_it(tmp_path):
+    require_netns()  # nothing here may start Ray outside the namespace, even by mistake
+    code = "import sys; sys.modules['ray'] = None; from gymlab.cli import main; main(sys.argv[1:])"
+    proc = subprocess.run(netns_command([sys.executable, "-c", code, *TRAIN_RF, "--backend", "ray", "--out",
+                                         tmp_path / "never"]), env=env(), capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "error: --backend ray needs Ray, which is the ray extra: pip install 'gymlab[ray]'"]
