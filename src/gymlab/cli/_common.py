@@ -21,6 +21,14 @@ EXIT_INTERRUPTED = 130
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars or status lines.")]
 Json = Annotated[bool, typer.Option("--json", help="Print a machine-readable JSON summary on stdout.")]
 Dir = Annotated[Path, typer.Argument(help="A results folder written by `gymlab train`.", show_default=False)]
+Backend = Annotated[str, typer.Option("--backend", metavar="local|ray",
+                                      help="Where the runs train: local (this process) or ray (a Ray cluster, "
+                                           "work units of runs; needs gymlab[ray]).")]
+Address = Annotated[str | None, typer.Option("--address", metavar="HOST:PORT",
+                                             help="Ray cluster to join (default: RAY_ADDRESS, else a local "
+                                                  "Ray instance is started).", show_default=False)]
+CpusPerUnit = Annotated[int, typer.Option("--num-cpus-per-unit", min=1, metavar="N",
+                                          help="Ray: CPUs (= JAX host devices) per work unit.")]
 
 
 def error(message: str) -> None:

@@ -7,7 +7,7 @@ from typing import Annotated, Any
 
 import typer
 
-from gymlab.cli._common import Json, Quiet, emit_json, jax_command, print_table
+from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command, print_table
 
 
 def train(
@@ -27,13 +27,16 @@ def train(
                                                   "Rerunning the same command on it resumes.")] = None,
     print_config: Annotated[bool, typer.Option("--print-config",
                                                help="Print the resolved config as YAML and exit.")] = False,
+    backend: Backend = "local",
+    address: Address = None,
+    num_cpus_per_unit: CpusPerUnit = 1,
     tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write every run's scalars "
                                                      "as TensorBoard events to DIR (extra: gymlab[tensorboard]).")] = None,
     quiet: Quiet = False,
     json_out: Json = False,
 ) -> None:
     """Train ALGO on ENV for several runs; results, checkpoints and resume in --out; then the result table."""
-    from gymlab.experiments import _io, results, runner
+    from gymlab.experiments import _io, results, runner, units
     from gymlab.experiments.config import parse_set, resolve_config
 
     overrides = parse_set(set_ or [])
@@ -46,7 +49,9 @@ def train(
     before = runner.folder_status(out)
     if before == "complete" and _saved_episodes(out) != exp_config["episodes"]:
         before = "partial"  # a larger budget continues the complete folder
-    runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet, tensorboard=tensorboard)
+    with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+        runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet, tensorboard=tensorboard,
+                              backend=where)
     res = results.load(out)
     if json_out:
         emit_json({"out": str(out), "already_complete": before == "complete", "resumed": before == "partial",

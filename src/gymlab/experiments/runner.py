@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.experiments import _io, _trees, backend, continuation, records as records_mod
+from gymlab.experiments import _io, _trees, continuation, records as records_mod, units
 from gymlab.experiments import config as config_mod
 from gymlab.experiments import memory
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
@@ -62,7 +62,7 @@ def folder_status(out: Path) -> str:
 
 def run_experiment(
     exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False,
-    tensorboard: str | Path | None = None,
+    tensorboard: str | Path | None = None, backend: Any = None,
 ) -> Path:
     """Train (or resume, continue, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
@@ -72,6 +72,8 @@ def run_experiment(
     budget (experiments/continuation.py). Ctrl-C saves the finished chunks and raises TrainingInterrupted
     (whose message says how to resume). With `tensorboard` (a folder), every run's scalars are written
     there after every chunk (experiments/tensorboard.py), also for a folder found complete.
+    `backend` is where the runs train (units.LocalBackend(), the default, or a ray_backend.RayBackend);
+    the folder and its checkpoints are the same for every backend, so one can resume another's.
     """
     out = Path(out_dir)
     say = Say(quiet)
@@ -86,11 +88,10 @@ def run_experiment(
         say(f"{out} is already complete; nothing to train (results: {out / 'records.parquet'})")
         return out
     session_start, compile_start = time.perf_counter(), CompileClock.seconds()
-    algo = backend.get_algo(exp_config["algo"])
-    trainer = algo.make_trainer(config_mod.agent_config(exp_config), exp_config["env"])
-    batch = backend.batched(trainer)
+    trainer = units.make_trainer(exp_config)
+    session = (backend or units.LocalBackend()).session(exp_config, trainer)
     runs, episodes, chunk = exp_config["runs"], exp_config["episodes"], exp_config["chunk_episodes"]
-    carries = batch.init(backend.run_keys(exp_config["seed"], runs))
+    carries = session.init()
     if status == "continue":
         _start_continuation(out, exp_config)
     carries, state = _load_checkpoint(out, carries)
@@ -111,7 +112,7 @@ def run_experiment(
         title = f"{exp_config['algo']} {exp_config['env']}, {runs} runs"
         with progress_bar(progress and not quiet, title, episodes, state.done) as advance:
             try:
-                carries, boundary = _run_chunks(out, batch, carries, state, (episodes, chunk), log, elapsed, advance)
+                carries, boundary = _run_chunks(out, session, carries, state, (episodes, chunk), log, elapsed, advance)
             except KeyboardInterrupt:
                 with _io.deferred_sigint():
                     wall, compile_s = elapsed()
@@ -129,7 +130,7 @@ def run_experiment(
     return out
 
 
-def _run_chunks(out: Path, batch: Any, carries: Any, state: _Progress, budget: tuple[int, int], log: Any,
+def _run_chunks(out: Path, session: Any, carries: Any, state: _Progress, budget: tuple[int, int], log: Any,
                 elapsed: Any, advance: Any) -> tuple[Any, tuple[dict[str, np.ndarray], int] | None]:
     """Train chunks until `budget` = (episodes, chunk_episodes), with a checkpoint at every chunk boundary
     and the new records to `log`; (carries, the boundary's (carries, episode) if a short chunk followed it)."""
@@ -139,7 +140,7 @@ def _run_chunks(out: Path, batch: Any, carries: Any, state: _Progress, budget: t
         n = min(chunk, episodes - state.done)
         if n < chunk:
             boundary = (_host_copy(carries), state.done)
-        carries, chunk_records = batch.run_episodes(carries, n)
+        carries, chunk_records = session.advance(carries, n)
         chunk_records = {k: np.asarray(v) for k, v in _device_get(chunk_records).items()}
         with _io.deferred_sigint():
             state.chunks.append(chunk_records)
@@ -239,7 +240,9 @@ def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
         raise ExperimentError(f"cannot read the checkpoint {path} ({first_line(e)}); remove it to start over") from None
     carry_arrays = {k.removeprefix("carry/"): v for k, v in arrays.items() if k.startswith("carry/")}
     restored = _trees.restore_like(template, carry_arrays, f"checkpoint {path}")
-    carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding), restored, template)
+    # placed like the template's device arrays; a backend with host (numpy) carries keeps them on the host
+    carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding) if isinstance(ref, jax.Array)
+                           else saved, restored, template)
     recs = {k.removeprefix("records/"): v for k, v in arrays.items() if k.startswith("records/")}
     if recs:
         state.chunks = [recs]

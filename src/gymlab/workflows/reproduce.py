@@ -16,6 +16,7 @@ import dataclasses
 import shlex
 import sys
 from pathlib import Path
+from typing import Any
 
 from gymlab.experiments import config as config_mod
 from gymlab.experiments.runner import run_experiment
@@ -94,8 +95,10 @@ def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | 
 
 def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
               episodes: int | None = None, ablations: bool = True, quiet: bool = False,
-              tensorboard: str | Path | None = None) -> dict:
+              tensorboard: str | Path | None = None, backend: Any = None) -> dict:
     """Run (or resume) every planned experiment under `out`, then draw the figures and write the report.
+
+    `backend` trains each experiment's runs (default: this process; see experiments.units.open_backend).
 
     With `tensorboard`, experiment OUT/<folder> writes its events to TENSORBOARD/<folder>. Returns
     {"report_md", "report_html", "figures": paths, "folders": every experiment's folder}.
@@ -107,7 +110,7 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
             print(f"[{i}/{len(items)}] {exp_config['algo']} on {exp_config['env']} "
                   f"({exp_config['preset']}, {folder}): {exp_config['runs']} runs x {exp_config['episodes']} episodes",
                   flush=True)
-        run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet,
+        run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet, backend=backend,
                        tensorboard=Path(tensorboard) / folder if tensorboard is not None else None)
     study_dirs = [out / f for f, _, label in items if label is None]
     ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
