@@ -146,7 +146,11 @@ class DQNTrainer(base.Trainer):
 
     def learn(self, carry, key):
         """One gradient step on a sampled batch, then the target update; returns (carry, loss)."""
-        batch = replay.memory_sample(carry["memory"], key, self.config.batch_size)
+        return self.update(carry, replay.memory_sample(carry["memory"], key, self.config.batch_size))
+
+    def update(self, carry, batch):
+        """One gradient step on the mini-batch `batch` (memory fields, [batch_size] leading), then the
+        target update due at `carry["cum_steps"]`; returns (carry, loss). Pure: parity tests feed it."""
         loss, grads = jax.value_and_grad(self.td_loss)(carry["online"], carry["target"], batch)
         updates, opt_state = self.optimizer.update(grads, carry["opt_state"], carry["online"])
         online = jax.tree.map(jnp.add, carry["online"], updates)
