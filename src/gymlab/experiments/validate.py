@@ -8,6 +8,13 @@ results folders: resume, figures and reports work on them), and writes OUT/valid
 converged length (mean, sd, bootstrap CI) and episodes to solve; between them two-sided Mann-Whitney
 tests on both, a bootstrap CI of the difference of converged means, a verdict, and the speed ratio.
 "Agree" means no difference is detected at the 5 % level; with few runs that is weak evidence.
+
+    gymlab validate dqn --env CartPole-v0 --reference pytorch --runs 20 --reference-runs 16 --episodes 600
+
+compares gymlab's compiled trainer instead with the PyTorch reference (`gymlab.reference`, the extra
+`gymlab[reference]`) on `gymnasium:ENV`, trained in worker processes into OUT/pytorch
+(`experiments.reference_runs`; finished runs are reused on a rerun); validation.json then names the
+other side "pytorch". The tests are the same, plus one on each run's mean length over all episodes.
 """
 
 from __future__ import annotations
@@ -27,56 +34,100 @@ ALPHA = 0.05
 def validate(
     algo: str = "reinforce", env_id: str = "Acrobot-v1", preset: str = "study", runs: int = 8,
     episodes: int = 500, seed: int = 0, chunk_episodes: int = 50, out: str | Path | None = None,
-    quiet: bool = True,
+    quiet: bool = True, reference: str | None = None, reference_runs: int | None = None, workers: int = 2,
 ) -> dict[str, Any]:
-    """Train both sides (or resume / reuse complete folders) and compare them; the validation.json dict."""
+    """Train both sides (or resume / reuse complete folders) and compare them; the validation.json dict.
+    `reference="pytorch"`: the other side is the PyTorch reference (`reference_runs` runs, default `runs`,
+    in `workers` processes) instead of gymnasium:ENV through the host loop."""
     from gymlab.experiments import _io, runner
-    from gymlab.experiments.config import resolve_config
 
     out = Path(out) if out is not None else Path("results") / f"validate-{algo}-{env_id}-{preset}"
-    overrides = [("runs", runs), ("episodes", episodes), ("seed", seed), ("chunk_episodes", chunk_episodes)]
-    compiled = resolve_config(algo, env_id, preset=preset, overrides=[(k, str(v)) for k, v in overrides])
-    host = dict(compiled, env=GYMNASIUM_PREFIX + env_id)  # the same agent values, field for field
-    for cfg, name in ((compiled, "compiled"), (host, "gymnasium")):
-        runner.run_experiment(cfg, out / name, progress=not quiet, quiet=quiet)
-    report = compare_folders(out / "compiled", out / "gymnasium")
+    compiled, other = side_configs(algo, env_id, preset, runs, episodes, seed, chunk_episodes, reference,
+                                   reference_runs)
+    if reference is not None:
+        from gymlab.experiments import reference_runs as ref
+
+        ref.check_reference(other)  # before anything is trained
+    runner.run_experiment(compiled, out / "compiled", progress=not quiet, quiet=quiet)
+    name = reference or "gymnasium"
+    if reference is None:
+        runner.run_experiment(other, out / name, progress=not quiet, quiet=quiet)
+    else:
+        ref.run_reference(other, out / name, workers=workers, quiet=quiet)
+    report = compare_folders(out / "compiled", out / name, other=name)
     report["command"] = (f"gymlab validate {algo} --env {env_id} --preset {preset} --runs {runs} "
                          f"--episodes {episodes} --seed {seed} --out {out}")
+    if reference is not None:
+        report["command"] += f" --reference {reference} --reference-runs {other['runs']}"
     _io.write_json(out / "validation.json", report)
     return report
 
 
-def compare_folders(compiled_dir: Path, host_dir: Path) -> dict[str, Any]:
+def side_configs(algo: str, env_id: str, preset: str, runs: int, episodes: int, seed: int, chunk_episodes: int,
+                 reference: str | None = None, reference_runs: int | None = None) -> tuple[dict, dict]:
+    """The resolved configs of the compiled side and of the other side (gymnasium:ENV, or the reference's
+    with `reference: pytorch` and its own run count): the same agent values, field for field."""
+    from gymlab.experiments.config import resolve_config
+
+    overrides = [("runs", runs), ("episodes", episodes), ("seed", seed), ("chunk_episodes", chunk_episodes)]
+    compiled = resolve_config(algo, env_id, preset=preset, overrides=[(k, str(v)) for k, v in overrides])
+    other = dict(compiled, env=GYMNASIUM_PREFIX + env_id)
+    if reference is not None:
+        if reference != "pytorch":
+            raise ValueError(f"unknown reference {reference!r}; known: pytorch")
+        count = runs if reference_runs is None else reference_runs
+        if count < 2:
+            raise ValueError(f"reference runs must be >= 2, got {count}")
+        other |= {"runs": count, "reference": reference}
+    return compiled, other
+
+
+def compare_folders(compiled_dir: Path, other_dir: Path, other: str = "gymnasium") -> dict[str, Any]:
     """Learning outcomes and speed of two complete results folders of the same experiment."""
     from gymlab.experiments import results, stats
 
-    sides = {"compiled": results.load(compiled_dir), "gymnasium": results.load(host_dir)}
+    sides = {"compiled": results.load(compiled_dir), other: results.load(other_dir)}
     summaries = {k: stats.summarize(r) for k, r in sides.items()}
     conv = {k: np.asarray(s["per_run"]["converged_length"], float) for k, s in summaries.items()}
+    mean_all = {k: _mean_lengths(r.records) for k, r in sides.items()}
     ets = {k: np.array([math.nan if v is None else v for v in s["per_run"]["episodes_to_solve"]], float)
            for k, s in summaries.items()}
-    p_conv = _mann_whitney(conv["compiled"], conv["gymnasium"])
-    solve = stats.compare_episodes_to_solve(ets["compiled"], ets["gymnasium"])
-    diff_ci = _diff_ci(conv["compiled"], conv["gymnasium"])
-    agree = p_conv >= ALPHA and solve["p_two_sided"] >= ALPHA and diff_ci[0] <= 0.0 <= diff_ci[1]
-    n = min(len(v) for v in conv.values())
+    p_conv = _mann_whitney(conv["compiled"], conv[other])
+    p_all = _mann_whitney(mean_all["compiled"], mean_all[other])
+    solve = stats.compare_episodes_to_solve(ets["compiled"], ets[other])
+    diff_ci = _diff_ci(conv["compiled"], conv[other])
+    all_ci = _diff_ci(mean_all["compiled"], mean_all[other])
+    agree = (p_conv >= ALPHA and p_all >= ALPHA and solve["p_two_sided"] >= ALPHA
+             and diff_ci[0] <= 0.0 <= diff_ci[1])
+    runs = {k: len(v) for k, v in conv.items()}
     speed = {k: _speed(r) for k, r in sides.items()}
-    ratio = speed["gymnasium"]["train_s"] / speed["compiled"]["train_s"] if speed["compiled"]["train_s"] else None
-    verdict = (f"{'agree' if agree else 'differ'}: converged length p = {p_conv:.3g}, episodes to solve "
-               f"p = {solve['p_two_sided']:.3g} (two-sided Mann-Whitney, {n} runs a side), difference of "
-               f"converged means {np.mean(conv['compiled']) - np.mean(conv['gymnasium']):.1f} "
-               f"[{diff_ci[0]:.1f}, {diff_ci[1]:.1f}]; the host loop took {ratio:.1f}x the compiled training time")
+    ratio = speed[other]["train_s"] / speed["compiled"]["train_s"] if speed["compiled"]["train_s"] else None
+    verdict = (f"{'agree' if agree else 'differ'}: converged length p = {p_conv:.3g}, mean length over all "
+               f"episodes p = {p_all:.3g}, episodes to solve p = {solve['p_two_sided']:.3g} (two-sided "
+               f"Mann-Whitney, {runs['compiled']} vs {runs[other]} runs), difference of converged means "
+               f"{np.mean(conv['compiled']) - np.mean(conv[other]):.1f} [{diff_ci[0]:.1f}, {diff_ci[1]:.1f}]; "
+               f"{other} took {ratio:.1f}x the compiled training time")
     return stats._jsonable({
         "algo": sides["compiled"].config["algo"], "env": sides["compiled"].config["env"],
-        "preset": sides["compiled"].config["preset"], "runs": n,
+        "preset": sides["compiled"].config["preset"], "other": other, "runs": min(runs.values()),
         "episodes": summaries["compiled"]["episodes"],
-        "sides": {k: {"folder": str(d), "converged": s["converged"], "solve": s["solve"],
+        "sides": {k: {"folder": str(d), "runs": runs[k], "converged": s["converged"],
+                      "mean_length_all": stats.mean_std_ci(mean_all[k]), "solve": s["solve"],
                       "runs_nonfinite": s["runs_nonfinite"], "speed": speed[k]}
-                  for (k, s), d in zip(summaries.items(), (compiled_dir, host_dir))},
+                  for (k, s), d in zip(summaries.items(), (compiled_dir, other_dir))},
         "tests": {"converged_p_two_sided": p_conv, "converged_diff_mean_ci": list(diff_ci),
+                  "mean_length_all_p_two_sided": p_all, "mean_length_all_diff_mean_ci": list(all_ci),
                   "episodes_to_solve": solve, "alpha": ALPHA},
         "agree": agree, "speed_ratio_host_over_compiled": ratio, "verdict": verdict,
     })
+
+
+def _mean_lengths(records: Any) -> np.ndarray:
+    """Each finite run's mean episode length over all its episodes."""
+    from gymlab.experiments import stats
+
+    finite, _ = stats.split_finite(records)
+    return finite.groupby("run", sort=True)["length"].mean().to_numpy(float)
 
 
 def _mann_whitney(a: np.ndarray, b: np.ndarray) -> float:
@@ -126,9 +177,15 @@ def register(app: typer.Typer) -> None:
         out: Annotated[Path | None, typer.Option(help="Folder (default results/validate-ALGO-ENV-PRESET).")] = None,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
         json_out: Annotated[bool, typer.Option("--json", help="Print validation.json on stdout.")] = False,
+        reference: Annotated[str | None, typer.Option(
+            help="pytorch: compare with the PyTorch reference (needs gymlab[reference]) instead.")] = None,
+        reference_runs: Annotated[int | None, typer.Option(min=2, help="Runs of the reference (default --runs).")] = None,
+        workers: Annotated[int, typer.Option(min=1, help="Processes training the reference's runs.")] = 2,
     ) -> None:
-        """Train a preset on gymlab's compiled ENV and on gymnasium:ENV; do the outcomes agree?"""
-        report = validate(algo, env, preset, runs, episodes, seed, out=out, quiet=quiet or json_out)
+        """Train a preset on gymlab's compiled ENV and on gymnasium:ENV (or the PyTorch reference); do the
+        outcomes agree?"""
+        report = validate(algo, env, preset, runs, episodes, seed, out=out, quiet=quiet or json_out,
+                          reference=reference, reference_runs=reference_runs, workers=workers)
         if json_out:
             _emit_json(report)
         else:
