@@ -7,30 +7,28 @@ from typing import Any
 import jax
 import optax
 
+from gymlab.agents import torch_optim
+
 
 def make_optimizer(
-    name: str, lr: float, *, lr_end: float = 0.0, lr_decay_updates: int = 0, amsgrad: bool = False, weight_decay: float = 0.0, clip: str = "none",
-    clip_max: float = 0.0,
+    name: str, lr, *, lr_end=0.0, lr_decay_updates=0, amsgrad: bool = False, weight_decay=0.0, clip: str = "none",
+    clip_max=0.0,
 ) -> optax.GradientTransformation:
-    """An optax optimizer: "adam", "adamw" (PyTorch's decoupled weight decay) or "sgd", with
-    optional per-element value clipping ("value", PyTorch clip_grad_value_) or global-norm clipping,
-    and optionally lr falling linearly to `lr_end` over `lr_decay_updates` updates."""
+    """The torch.optim optimizer `name` as torch computes it (agents/torch_optim.py): "adam"
+    (weight_decay as L2 on the gradient), "adamw" (decoupled weight decay) or "sgd" (L2), after optional
+    gradient clipping ("value": clip_grad_value_, "norm": clip_grad_norm_, bound `clip_max`), with lr
+    falling linearly to `lr_end` over `lr_decay_updates` updates (0: constant). The numbers may be traced
+    JAX scalars; `name`, `amsgrad` and `clip` choose the structure."""
     steps = []
     if clip == "value":
-        steps.append(optax.clip(clip_max))
+        steps.append(torch_optim.clip_grad_value(clip_max))
     elif clip == "norm":
-        steps.append(optax.clip_by_global_norm(clip_max))
+        steps.append(torch_optim.clip_grad_norm(clip_max))
+    schedule = torch_optim.linear_lr(lr, lr_end, lr_decay_updates)
     if name == "sgd":
-        steps.append(optax.identity())
+        steps.append(torch_optim.sgd(schedule, weight_decay=weight_decay))
     else:
-        steps.append(optax.scale_by_amsgrad() if amsgrad else optax.scale_by_adam())
-        if name == "adamw":
-            steps.append(optax.add_decayed_weights(weight_decay))
-    if lr_decay_updates > 0:
-        schedule = optax.linear_schedule(lr, lr_end, lr_decay_updates)
-        steps.append(optax.scale_by_schedule(lambda count: -schedule(count)))
-    else:
-        steps.append(optax.scale(-lr))
+        steps.append(torch_optim.adam(schedule, weight_decay=weight_decay, amsgrad=amsgrad, decoupled=name == "adamw"))
     return optax.chain(*steps)
 
 

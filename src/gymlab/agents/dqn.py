@@ -38,9 +38,10 @@ class Config:
     eps_decay: float = hp(0.999, "per-env-step factor of the exponential schedule, in (0, 1]")
     eps_linear_steps: int = hp(10_000, "env steps of the linear schedule from eps_start to eps_end")
     loss: str = hp("huber", "TD loss: huber (PyTorch SmoothL1Loss, beta 1) or mse")
-    optimizer: str = hp("adamw", "optimizer: adamw (PyTorch AdamW), adam or sgd")
-    amsgrad: bool = hp(True, "AMSGrad variant of adam/adamw, as the tutorial")
-    weight_decay: float = hp(0.01, "adamw decoupled weight decay (PyTorch's default 0.01)")
+    optimizer: str = hp("adamw", "optimizer, computed as torch.optim does: adamw (AdamW), adam or sgd")
+    amsgrad: bool = hp(True, "AMSGrad variant of adam/adamw (torch's: max of the raw second moment), as the tutorial")
+    weight_decay: float = hp(0.01, "weight decay as torch.optim applies it: adamw decoupled (AdamW's default 0.01), "
+                             "adam and sgd as L2 on the gradient")
     grad_clip: str = hp("value", "gradient clipping: value (per element, the tutorial's), norm (global) or none")
     grad_clip_max: float = hp(100.0, "bound of the gradient clipping")
     double_q: bool = hp(False, "Double DQN (van Hasselt 2016): the online net picks a', the target net values it")
