@@ -32,7 +32,7 @@ def load_gymlab(net: MLP, params: dict) -> MLP:
     with torch.no_grad():
         for i, layer in enumerate(net.layers):
             layer.weight.copy_(torch.as_tensor(np.asarray(params[f"layer_{i}"]["w"]).T.copy()))
-            layer.bias.copy_(torch.as_tensor(np.asarray(params[f"layer_{i}"]["b"])))
+            layer.bias.copy_(torch.as_tensor(np.array(params[f"layer_{i}"]["b"])))
     return net
 
 
