@@ -1,6 +1,7 @@
 """Training speed of the agents, and learning checks of the presets.
 
     python bench/train.py speed            # the figures of issue #3 (DQN update, REINFORCE episode)
+    python bench/train.py sampling         # DQN step without vs with replacement (issue #9)
     python bench/train.py learn dqn CartPole-v0 tuned --runs 8 --episodes 300 [--set lr=1e-3 ...]
 
 `speed` measures, in one process and interleaved so that noise from other load hits all alike: the
@@ -25,6 +26,7 @@ _jax_setup.configure()
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+import optax  # noqa: E402
 
 from gymlab import agents  # noqa: E402
 from gymlab.agents import batch, dqn  # noqa: E402
@@ -66,17 +68,29 @@ def _keys(runs: int) -> jax.Array:
     return jnp.stack([agents.run_key(0, i) for i in range(runs)])
 
 
-def dqn_speed(runs: int, mode: str, episodes: int = 30) -> float:
-    """Seconds per run-step (one env step + one update) of DQN, study preset, CartPole-v0."""
-    trainer = dqn.make_trainer(presets.get_preset("dqn", "CartPole-v0", "study"), "CartPole-v0")
+def dqn_speed(runs: int, mode: str, episodes: int = 30, **changes) -> float:
+    """Seconds per run-step (one env step + one update) of DQN, study preset (with `changes`), CartPole-v0."""
+    return dqn_stepper(runs, mode, episodes, **changes)()
+
+
+def dqn_stepper(runs: int, mode: str, episodes: int, optimizer=None, warmup: int = 15, **changes):
+    """measure() -> seconds per run-step of DQN over `episodes` episodes after `warmup` ones, study preset
+    (with `changes` and, if given, another optax `optimizer`), CartPole-v0, from the same state each call."""
+    cfg = dataclasses.replace(presets.get_preset("dqn", "CartPole-v0", "study"), **changes)
+    trainer = dqn.make_trainer(cfg, "CartPole-v0")
+    if optimizer is not None:
+        trainer.optimizer = optimizer  # before the first trace
     bt = batch.BatchedTrainer(trainer, batch_mode=mode)
-    carries, _ = bt.run_episodes(bt.init(_keys(runs)), 15)  # past the first updates, and compiled
-    jax.block_until_ready(bt.run_episodes(carries, episodes))
+    carries, _ = bt.run_episodes(bt.init(_keys(runs)), warmup)  # past the first updates, and compiled
     before = int(np.asarray(carries["cum_steps"]).sum())
-    t = time.perf_counter()
-    after, _ = bt.run_episodes(carries, episodes)
-    steps = int(np.asarray(after["cum_steps"]).sum()) - before
-    return (time.perf_counter() - t) / steps
+
+    def measure(clock=time.perf_counter) -> float:
+        t = clock()
+        after, _ = jax.block_until_ready(bt.run_episodes(carries, episodes))
+        return (clock() - t) / (int(np.asarray(after["cum_steps"]).sum()) - before)
+
+    measure()  # compiled
+    return measure
 
 
 def dqn_reference(steps: int = 300) -> float:
@@ -169,6 +183,7 @@ def speed() -> None:
               f"{gf:6.1f} GFLOP/s = {100 * gf / peak:4.1f}% of peak {peak:.0f}; {ref / s:5.1f}x the reference")
     print(f"  -> DQN batch_mode = {dqn.DQNTrainer.batch_mode!r} (20 runs: map {d[20, 'map'] * 1e6:.1f} vs "
           f"vmap {d[20, 'vmap'] * 1e6:.1f} us per run-step)")
+    sampling()
     r = {(runs, mode): reinforce_speed(runs, mode) for runs in (1, 20) for mode in ("vmap", "map")}
     ref_ep, ref_len = reinforce_reference()
     print(f"REINFORCE sequential reference (Python loop over steps, 1 run): {ref_ep * 1e3:.2f} ms/episode "
@@ -190,6 +205,41 @@ def speed() -> None:
     lengths = np.asarray(out[1]["length"])[:, -100:].mean(axis=1)
     print(f"REINFORCE CartPole-v0 20 runs x 1000 episodes: first call {first:.1f} s (compile or disk-cache load "
           f"+ run), again {second:.1f} s; last-100 mean length per run {lengths.min():.1f}..{lengths.max():.1f}")
+
+
+def optax_amsgrad(cfg) -> optax.GradientTransformation:
+    """gymlab 0.1.0's optimizer for the study preset (optax's AMSGrad), the cost reference of issue #9."""
+    return optax.chain(optax.clip(cfg.grad_clip_max), optax.scale_by_amsgrad(),
+                       optax.add_decayed_weights(cfg.weight_decay), optax.scale(-cfg.lr))
+
+
+def sampling(runs: int = 20, reps: int = 5, episodes: int = 10) -> None:
+    """DQN per-run-step cost of the study preset (torch's AdamW, mini-batches without replacement as the
+    tutorial's random.sample) against with replacement, and against gymlab 0.1.0's step (optax's AMSGrad,
+    with replacement): best of `reps` interleaved measurements of the same compiled loops. Measured once
+    the memory holds > 4 batches (after 60 episodes), and while it holds fewer (after 5: the exact but slower
+    shuffle of replay.sample_distinct, the first ~400 steps of a run)."""
+    mode = dqn.DQNTrainer.batch_mode
+    cfg = presets.get_preset("dqn", "CartPole-v0", "study")
+    old = optax_amsgrad(cfg)
+    variants = {
+        "without replacement": dqn_stepper(runs, mode, episodes, warmup=60, sample_replacement=False),
+        "with replacement": dqn_stepper(runs, mode, episodes, warmup=60, sample_replacement=True),
+        "0.1.0 (optax AMSGrad, with)": dqn_stepper(runs, mode, episodes, old, warmup=60, sample_replacement=True),
+        "without, memory < 4 batches": dqn_stepper(runs, mode, 3, warmup=5, sample_replacement=False),
+        "with, memory < 4 batches": dqn_stepper(runs, mode, 3, warmup=5, sample_replacement=True),
+    }
+    for clock in (time.perf_counter, time.process_time):  # wall, and CPU time (less hit by other load)
+        best = dict.fromkeys(variants, float("inf"))
+        for _ in range(reps):
+            for name, measure in variants.items():
+                best[name] = min(best[name], measure(clock))
+        ref = best["0.1.0 (optax AMSGrad, with)"]
+        print(f"{clock.__name__}:")
+        for name, s in best.items():
+            print(f"  DQN {runs} runs, {mode}, {name}: {s * 1e6:.1f} us per run-step, {s / ref:.3f}x 0.1.0's")
+        print(f"  without / with replacement: {best['without replacement'] / best['with replacement']:.3f}; "
+              f"memory < 4 batches: {best['without, memory < 4 batches'] / best['with, memory < 4 batches']:.3f}")
 
 
 def parse_value(text: str):
@@ -230,6 +280,7 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="cmd")
     sub.add_parser("speed", help="speed figures of issue #3")
+    sub.add_parser("sampling", help="DQN per-step cost without vs with replacement (issue #9)")
     p = sub.add_parser("learn", help="train a preset on a few runs and print last-100 mean lengths")
     p.add_argument("algo")
     p.add_argument("env")
@@ -241,6 +292,8 @@ def main(argv=None) -> None:
     args = parser.parse_args(argv)
     if args.cmd == "learn":
         learn(args)
+    elif args.cmd == "sampling":
+        sampling()
     else:
         speed()
 

@@ -1,10 +1,15 @@
-"""Replay memory wrap-around and sampling; the epsilon schedules."""
+"""Replay memory wrap-around and sampling (with and without replacement); the epsilon schedules."""
+
+import itertools
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
+from scipy import stats
 
 from gymlab.agents import dqn, replay
+from gymlab.experiments import presets
 
 
 def _add(memory, i):
@@ -25,11 +30,16 @@ def test_memory_wraps_around_overwriting_the_oldest():
     assert int(memory["pos"]) == 2 and int(memory["size"]) == 3
 
 
-def test_sampling_only_from_filled_slots_and_consistent_rows():
-    memory = replay.memory_init(100, (2,))
-    for i in range(1, 6):
+def _filled(capacity, n):
+    """A memory of `capacity` holding transitions 1..n (action i, obs i, next obs i + 1)."""
+    memory = replay.memory_init(capacity, (2,))
+    for i in range(1, n + 1):
         memory = _add(memory, i)
-    batch = replay.memory_sample(memory, jax.random.PRNGKey(0), 1000)
+    return memory
+
+
+def test_sampling_only_from_filled_slots_and_consistent_rows():
+    batch = replay.memory_sample(_filled(100, 5), jax.random.PRNGKey(0), 1000, replacement=True)
     a = np.asarray(batch["action"])
     assert set(a.tolist()) == {1, 2, 3, 4, 5}  # never the empty slots (action 0)
     np.testing.assert_array_equal(batch["obs"][:, 0], a)
@@ -53,3 +63,61 @@ def test_exponential_epsilon_is_the_studys():
 def test_linear_epsilon():
     cfg = dqn.Config(eps_schedule="linear", eps_start=1.0, eps_end=0.1, eps_linear_steps=100)
     np.testing.assert_allclose([cfg.epsilon(s) for s in (0, 50, 100, 1000)], [1.0, 0.55, 0.1, 0.1], rtol=1e-6)
+
+
+def _samples(size, k, capacity, draws, small=None, seed=0):
+    keys = jax.random.split(jax.random.PRNGKey(seed), draws)
+    f = jax.jit(jax.vmap(lambda key: replay.sample_distinct(key, jnp.int32(size), k, capacity, small)))
+    return np.asarray(f(keys))
+
+
+@pytest.mark.parametrize("size, capacity", [(128, 10_000), (129, 10_000), (512, 10_000), (513, 10_000),
+                                            (10_000, 10_000), (128, 200), (200, 200)])
+def test_without_replacement_draws_distinct_filled_slots(size, capacity):
+    out = _samples(size, 128, capacity, 50)
+    assert out.shape == (50, 128) and out.min() >= 0 and out.max() < size
+    assert all(len(set(row)) == 128 for row in out.tolist())
+    if size == 128:  # every slot, each run in its own order
+        assert all(sorted(row) == list(range(128)) for row in out.tolist()) and len({tuple(r) for r in out.tolist()}) == 50
+
+
+@pytest.mark.parametrize("small", [None, 0])  # None: the shuffle below 4k; 0: the redraw of duplicates
+def test_without_replacement_is_uniform_over_ordered_samples(small):
+    """Like random.sample: all 5*4*3 = 60 ordered 3-samples of 5 slots equally likely (chi-square)."""
+    out = _samples(5, 3, 8, 30_000, small)
+    codes = out[:, 0] * 25 + out[:, 1] * 5 + out[:, 2]
+    counts = np.bincount(codes, minlength=125)
+    valid = [a * 25 + b * 5 + c for a, b, c in itertools.permutations(range(5), 3)]
+    assert counts.sum() == counts[valid].sum()  # only ordered samples of distinct slots
+    assert stats.chisquare(counts[valid]).pvalue > 1e-3
+
+
+def test_redraw_of_duplicates_is_uniform_over_subsets_when_many_collide():
+    """4 of 12 slots, drawn by redrawing duplicates (collisions in ~40% of first draws): each of the 495
+    subsets equally likely, and each slot position uniform over the 12 values."""
+    out = _samples(12, 4, 12, 60_000, small=0, seed=1)
+    subsets = np.sort(out, axis=1) @ (12 ** np.arange(4))
+    index = {s: i for i, s in enumerate(sorted(np.asarray(list(itertools.combinations(range(12), 4))) @ (12 ** np.arange(4))))}
+    counts = np.bincount([index[s] for s in subsets.tolist()], minlength=len(index))
+    assert len(index) == 495 and stats.chisquare(counts).pvalue > 1e-3
+    for j in range(4):
+        assert stats.chisquare(np.bincount(out[:, j], minlength=12)).pvalue > 1e-3
+
+
+def test_without_replacement_is_reproducible_and_keyed():
+    a, b = _samples(1000, 128, 10_000, 2), _samples(1000, 128, 10_000, 2)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a[0], a[1])
+
+
+def test_memory_sample_without_replacement_keeps_rows_together():
+    batch = replay.memory_sample(_filled(300, 200), jax.random.PRNGKey(3), 128, replacement=False)
+    a = np.asarray(batch["action"])
+    assert len(set(a.tolist())) == 128 and a.min() >= 1 and a.max() <= 200
+    np.testing.assert_array_equal(batch["next_obs"][:, 0], a + 1)
+
+
+def test_the_study_samples_as_the_tutorial():
+    assert dqn.Config().sample_replacement is False
+    sources = next(r for r in presets.list_presets() if r["preset"] == "study" and r["algo"] == "dqn")["sources"]
+    assert "random.sample" in sources["sample_replacement"]

@@ -29,6 +29,9 @@ class Config:
     hidden: tuple[int, ...] = hp((64, 64), "hidden layer widths of the Q-network")
     batch_size: int = hp(128, "transitions per sampled mini-batch; one gradient step per env step")
     memory_size: int = hp(10_000, "capacity of the circular replay memory")
+    sample_replacement: bool = hp(
+        False, "draw the mini-batch with replacement; False: without, as the tutorial's random.sample(memory, batch_size)"
+    )
     learning_starts: int = hp(0, "no updates before the memory holds max(batch_size, this) transitions")
     tau: float = hp(0.005, "soft target update rate in (0, 1]: theta' <- tau theta + (1 - tau) theta'")
     target_update_every: int = hp(1, "env steps between target updates (1 with tau < 1: soft; N with tau 1: hard)")
@@ -147,7 +150,9 @@ class DQNTrainer(base.Trainer):
 
     def learn(self, carry, key):
         """One gradient step on a sampled batch, then the target update; returns (carry, loss)."""
-        return self.update(carry, replay.memory_sample(carry["memory"], key, self.config.batch_size))
+        batch = replay.memory_sample(carry["memory"], key, self.config.batch_size,
+                                     replacement=self.config.sample_replacement)
+        return self.update(carry, batch)
 
     def update(self, carry, batch):
         """One gradient step on the mini-batch `batch` (memory fields, [batch_size] leading), then the

@@ -6,6 +6,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+from jax import lax
 
 
 def memory_init(capacity: int, obs_shape: tuple[int, ...]) -> dict[str, jax.Array]:
@@ -32,10 +33,62 @@ def memory_add(memory: dict, transition: dict) -> dict:
     return out
 
 
-def memory_sample(memory: dict, key: jax.Array, batch_size: int) -> dict:
-    """`batch_size` transitions drawn uniformly, with replacement, from the `size` held ones."""
-    idx = jax.random.randint(key, (batch_size,), 0, jnp.maximum(memory["size"], 1))
+def memory_sample(memory: dict, key: jax.Array, batch_size: int, *, replacement: bool) -> dict:
+    """`batch_size` transitions drawn uniformly from the `size` held ones: with replacement, or without
+    (as Python's random.sample, the tutorial's; needs size >= batch_size)."""
+    size = jnp.maximum(memory["size"], 1)
+    if replacement:
+        idx = jax.random.randint(key, (batch_size,), 0, size)
+    else:
+        idx = sample_distinct(key, size, batch_size, memory["action"].shape[0])
     return {k: v[idx] for k, v in memory.items() if k not in ("pos", "size")}
+
+
+def sample_distinct(key: jax.Array, size: jax.Array, k: int, capacity: int, small: int | None = None) -> jax.Array:
+    """k distinct indices in [0, size), size <= capacity, uniform over ordered k-samples like random.sample.
+
+    Up to `small` (default 4k): the first k of a partial Fisher-Yates shuffle, k sequential swaps: exact
+    but slow, and only for a run's first few hundred steps. Above: k draws with replacement, then slots
+    holding a value that an earlier slot holds get fresh draws (a few per round) until all differ. That
+    rule sees only which values are equal, so renaming the values maps each run of it onto an equally
+    likely one: the result is uniform over ordered k-samples. A duplicate occurs with probability about
+    k^2 / (2 size) (0.56 for 128 of 10k), so past `small` it is one check and rarely a second round.
+    """
+    small = 4 * k if small is None else small
+    k_draw, k_redraw = jax.random.split(key)
+    return lax.cond(size <= small, lambda: _fisher_yates(k_draw, size, k, small),
+                    lambda: _redraw_duplicates(k_draw, k_redraw, size, k, capacity))
+
+
+def _fisher_yates(key, size, k, window):
+    """The first k of a uniform shuffle of arange(size), size <= window: swap slot i with one of [i, size)."""
+    picks = jax.random.randint(key, (k,), jnp.arange(k), jnp.maximum(size, k))
+
+    def swap(i, perm):
+        j = picks[i]
+        return perm.at[i].set(perm[j]).at[j].set(perm[i])
+
+    return lax.fori_loop(0, k, swap, jnp.arange(max(window, k), dtype=jnp.int32))[:k]
+
+
+def _redraw_duplicates(k_draw, k_redraw, size, k, capacity, per_round: int = 8):
+    """k draws; then rounds that give the first `per_round` duplicated slots fresh draws (few values: on
+    CPU a randint of more than 128 values costs several times one of 128)."""
+    slots = jnp.arange(k, dtype=jnp.int32)
+
+    def duplicated(idx):  # the earliest slot holding each value wins a scatter-min
+        first = jnp.full((capacity,), k, jnp.int32).at[idx].min(slots)
+        return first[idx] != slots
+
+    def redraw(state):
+        idx, dup, r = state
+        fresh = jax.random.randint(jax.random.fold_in(k_redraw, r), (per_round,), 0, size)
+        rank = jnp.cumsum(dup) - 1
+        idx = jnp.where(dup & (rank < per_round), fresh[jnp.clip(rank, 0, per_round - 1)], idx)
+        return idx, duplicated(idx), r + 1
+
+    idx = jax.random.randint(k_draw, (k,), 0, size)
+    return lax.while_loop(lambda s: jnp.any(s[1]), redraw, (idx, duplicated(idx), jnp.zeros((), jnp.int32)))[0]
 
 
 def epsilon_at(step: jax.Array, start: float, end: float, decay: float, schedule: str, linear_steps: int):

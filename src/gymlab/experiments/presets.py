@@ -30,6 +30,7 @@ _DQN_STUDY = {
     "lr_end": (0.0, "unused with a constant learning rate"),
     "batch_size": (128, f"{STUDY} §3.2: mini-batch of 128 (also {TUTORIAL})"),
     "memory_size": (10_000, f"{TUTORIAL}: ReplayMemory(10000); the study gives no size"),
+    "sample_replacement": (False, f"{TUTORIAL}: random.sample(memory, BATCH_SIZE), without replacement"),
     "tau": (0.005, f"{STUDY} §4.3: tau = 0.005, from {TUTORIAL}"),
     "eps_start": (0.9, f"{STUDY} §4.3: epsilon = 0.9"),
     "eps_decay": (0.999, f"{STUDY} §4.3: epsilon * 0.999 every time step"),
