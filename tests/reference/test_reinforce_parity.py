@@ -82,4 +82,5 @@ def test_discounted_returns_match_gymlab():
 
     rewards = np.random.default_rng(1).normal(size=50).astype(np.float32)
     ours = losses.discounted_returns(jnp.asarray(rewards), jnp.ones(50, bool), 0.97)
-    np.testing.assert_array_equal(np.asarray(ours), ref_reinforce.discounted_returns(rewards, 0.97))
+    # not bit-equal: XLA fuses r + gamma * g into one multiply-add
+    np.testing.assert_allclose(np.asarray(ours), ref_reinforce.discounted_returns(rewards, 0.97), rtol=1e-5, atol=1e-6)

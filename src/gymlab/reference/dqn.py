@@ -58,12 +58,14 @@ def check_supported(config) -> None:
 
 
 def make_optimizer(config, params) -> optim.Optimizer:
-    """torch's optimizer named by the config (the tutorial's: AdamW with amsgrad)."""
+    """torch's optimizer named by the config (the tutorial's: AdamW with amsgrad); weight_decay is
+    decoupled for adamw and L2 for adam and sgd, as in torch and in gymlab's make_optimizer."""
+    wd = config.weight_decay
     if config.optimizer == "adamw":
-        return optim.AdamW(params, lr=config.lr, amsgrad=config.amsgrad, weight_decay=config.weight_decay)
+        return optim.AdamW(params, lr=config.lr, amsgrad=config.amsgrad, weight_decay=wd)
     if config.optimizer == "adam":
-        return optim.Adam(params, lr=config.lr, amsgrad=config.amsgrad)
-    return optim.SGD(params, lr=config.lr)
+        return optim.Adam(params, lr=config.lr, amsgrad=config.amsgrad, weight_decay=wd)
+    return optim.SGD(params, lr=config.lr, weight_decay=wd)
 
 
 def epsilon(config, steps_done: int) -> float:
