@@ -99,7 +99,8 @@ def test_the_study_widths_are_tested():
     assert dqn.DQNTrainer(get_preset("dqn", "Acrobot-v1"), "Acrobot-v1").sizes == (6, 128, 128, 3)
 
 
-@pytest.mark.parametrize("name,value", [("double_q", True), ("lr_decay_updates", 1000), ("loss", "mse")])
+@pytest.mark.parametrize("name,value", [("double_q", True), ("lr_decay_updates", 1000), ("loss", "mse"),
+                                        ("sample_replacement", True)])
 def test_unsupported_options_are_refused(name, value):
     config = dataclasses.replace(get_preset("dqn", "CartPole-v0"), **{name: value})
     with pytest.raises(ValueError, match=f"does not support {name}"):

@@ -51,6 +51,7 @@ def check_supported(config) -> None:
         "double_q": (config.double_q, "the tutorial's target is plain max_a Q'(s', a)"),
         "lr_decay_updates": (config.lr_decay_updates > 0, "the tutorial's learning rate is constant"),
         "loss": (config.loss != "huber", "the tutorial's loss is SmoothL1Loss (loss=huber)"),
+        "sample_replacement": (config.sample_replacement, "the tutorial's random.sample draws without replacement"),
     }
     for name, (bad, why) in unsupported.items():
         if bad:
