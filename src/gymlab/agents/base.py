@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
+import dataclasses
+import typing
 from typing import Any
 
 import jax
+import numpy as np
 import optax
+
+
+def numeric_fields(config_cls) -> tuple[str, ...]:
+    """The float fields of a Config: they travel as per-run data (`carry["hp"]`), so runs with other
+    values share one compiled program; every other field is structural (static, part of the program)."""
+    hints = typing.get_type_hints(config_cls)
+    return tuple(f.name for f in dataclasses.fields(config_cls) if hints[f.name] is float)
 
 
 def make_optimizer(
@@ -55,6 +65,15 @@ class Trainer:
         self.init = jax.jit(self._init)
         self.run_episodes = jax.jit(self._run, static_argnums=1)
         self.greedy_action = jax.jit(self._greedy)
+
+    def hp_values(self, config: Any = None) -> dict[str, np.ndarray]:
+        """`carry["hp"]` of `config` (default: the trainer's): its numeric fields as float32 scalars."""
+        config = config or self.config
+        return {k: np.float32(getattr(config, k)) for k in numeric_fields(type(config))}
+
+    def _hp(self, hp: dict | None) -> dict:
+        """`hp`, or the trainer's own values when None (for calls outside a carry)."""
+        return self.hp_values() if hp is None else hp
 
     def _init(self, key: jax.Array) -> dict:
         raise NotImplementedError

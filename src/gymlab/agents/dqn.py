@@ -9,9 +9,11 @@ length-n buffer. The environment auto-resets, so episodes continue across calls 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import lax
 
 from gymlab.agents import base, common, losses, networks, replay
@@ -102,10 +104,26 @@ class DQNTrainer(base.Trainer):
         c = config
         self.sizes = (self.obs_dim, *c.hidden, self.num_actions)
         self.learn_from = max(c.batch_size, c.learning_starts)
-        self.optimizer = base.make_optimizer(
-            c.optimizer, c.lr, lr_end=c.lr_end, lr_decay_updates=c.lr_decay_updates, amsgrad=c.amsgrad, weight_decay=c.weight_decay, clip=c.grad_clip,
-            clip_max=c.grad_clip_max,
+        self.optimizer = self.optimizer_for(self.hp_values())  # its init does not depend on the values
+
+    def optimizer_for(self, hp):
+        """The optimizer with the numeric values `hp` (traced inside the loop: data, not constants)."""
+        c = self.config
+        return base.make_optimizer(
+            c.optimizer, hp["lr"], lr_end=hp["lr_end"], lr_decay_updates=c.lr_decay_updates, amsgrad=c.amsgrad, weight_decay=hp["weight_decay"], clip=c.grad_clip,
+            clip_max=hp["grad_clip_max"],
         )
+
+    def hp_values(self, config=None):
+        """The numeric fields, plus ln(eps_decay) taken in float64 (as `replay.epsilon_at` does)."""
+        hp = super().hp_values(config)
+        return hp | {"eps_log_decay": np.float32(math.log((config or self.config).eps_decay))}
+
+    def epsilon(self, hp, step):
+        """Exploration rate after `step` environment steps with the values `hp`."""
+        c = self.config
+        return replay.epsilon_at(step, hp["eps_start"], hp["eps_end"], hp["eps_decay"], c.eps_schedule,
+                                 c.eps_linear_steps, log_decay=hp["eps_log_decay"])
 
     def _init(self, key):
         key, k_net, k_env = jax.random.split(key, 3)
@@ -122,13 +140,14 @@ class DQNTrainer(base.Trainer):
             "key": key,
             "cum_steps": zero_i,
             "finite": jnp.array(True),
+            "hp": self.hp_values(),
             # running sums of the episode in progress
             "ep": {"length": zero_i, "return": zero_f, "loss_sum": zero_f, "loss_count": zero_i, "q_sum": zero_f},
         }
 
-    def td_loss(self, online, target, batch):
+    def td_loss(self, online, target, batch, hp=None):
         """Mean TD loss of a mini-batch and the mean Q(s, a) of it."""
-        c = self.config
+        c, hp = self.config, self._hp(hp)
         q = networks.mlp_apply(online, batch["obs"])
         q_sa = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
         q_next_all = networks.mlp_apply(target, batch["next_obs"])
@@ -138,7 +157,7 @@ class DQNTrainer(base.Trainer):
         else:
             q_next = jnp.max(q_next_all, axis=1)
         y = losses.td_target(
-            batch["reward"], q_next, batch["terminated"], batch["truncated"], c.gamma, c.bootstrap_on_truncation
+            batch["reward"], q_next, batch["terminated"], batch["truncated"], hp["gamma"], c.bootstrap_on_truncation
         )
         err = q_sa - lax.stop_gradient(y)
         per = losses.huber(err) if c.loss == "huber" else 0.5 * err**2
@@ -147,11 +166,11 @@ class DQNTrainer(base.Trainer):
     def learn(self, carry, key):
         """One gradient step on a sampled batch, then the target update; returns (carry, loss)."""
         batch = replay.memory_sample(carry["memory"], key, self.config.batch_size)
-        loss, grads = jax.value_and_grad(self.td_loss)(carry["online"], carry["target"], batch)
-        updates, opt_state = self.optimizer.update(grads, carry["opt_state"], carry["online"])
+        loss, grads = jax.value_and_grad(self.td_loss)(carry["online"], carry["target"], batch, carry["hp"])
+        updates, opt_state = self.optimizer_for(carry["hp"]).update(grads, carry["opt_state"], carry["online"])
         online = jax.tree.map(jnp.add, carry["online"], updates)
         due = carry["cum_steps"] % self.config.target_update_every == 0
-        soft = losses.soft_update(carry["target"], online, self.config.tau)
+        soft = losses.soft_update(carry["target"], online, carry["hp"]["tau"])
         target = jax.tree.map(lambda s, t: jnp.where(due, s, t), soft, carry["target"])
         return dict(carry, online=online, target=target, opt_state=opt_state), loss
 
@@ -161,18 +180,18 @@ class DQNTrainer(base.Trainer):
         key, k_act, k_env, k_learn = jax.random.split(key, 4)
         return key, k_act, k_env, k_learn
 
-    def act(self, online, obs, cum_steps, k_act):
+    def act(self, online, obs, cum_steps, k_act, hp):
         """(epsilon-greedy action, Q(obs)) after `cum_steps` env steps; one uniform draw of two numbers
         decides explore-or-not and picks the random action."""
         u = jax.random.uniform(k_act, (2,))
         q = networks.mlp_apply(online, obs)
         random_action = jnp.minimum((u[1] * self.num_actions).astype(jnp.int32), self.num_actions - 1)
-        explore = u[0] < self.config.epsilon(cum_steps)
+        explore = u[0] < self.epsilon(hp, cum_steps)
         return jnp.where(explore, random_action, jnp.argmax(q)).astype(jnp.int32), q
 
     def env_step(self, carry, k_act, k_env):
         """Act epsilon-greedily, step the env, store the transition; returns (carry, step outputs)."""
-        action, q = self.act(carry["online"], carry["obs"], carry["cum_steps"], k_act)
+        action, q = self.act(carry["online"], carry["obs"], carry["cum_steps"], k_act, carry["hp"])
         obs, env_state, reward, terminated, truncated, info = self.env.step(
             k_env, carry["env_state"], action, self.env_params
         )
@@ -216,7 +235,7 @@ class DQNTrainer(base.Trainer):
             "loss": common.safe_mean(ep["loss_sum"], ep["loss_count"]),
             "value_mean": ep["q_sum"] / ep["length"],
             "finite": finite,
-            "epsilon": c.epsilon(carry["cum_steps"]),
+            "epsilon": self.epsilon(carry["hp"], carry["cum_steps"]),
         }
         ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
         return dict(carry, ep=ep, finite=finite), row

@@ -31,7 +31,7 @@ class DQNHostLoop(HostLoop):
         """The epsilon-greedy action of `DQNTrainer.env_step` for `obs`, from the carry's key."""
         t = self.trainer
         _, k_act, _, _ = t.step_keys(carry["key"])
-        return t.act(carry["online"], obs, carry["cum_steps"], k_act)[0]
+        return t.act(carry["online"], obs, carry["cum_steps"], k_act, carry["hp"])[0]
 
     def observe(self, carry, obs, action, reward, final_obs, terminated, truncated):
         """The compiled loop's step after (obs, action) led to (reward, final_obs, flags): (carry, row, done)."""

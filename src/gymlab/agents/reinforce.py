@@ -53,8 +53,12 @@ class ReinforceTrainer(base.Trainer):
         self.policy_sizes = (self.obs_dim, *c.hidden, self.num_actions)
         self.value_sizes = (self.obs_dim, *c.hidden, 1)
         self.max_steps = int(self.env_params.max_steps_in_episode)
-        self.opt_policy = base.make_optimizer(c.optimizer, c.lr_policy)
-        self.opt_value = base.make_optimizer(c.optimizer, c.lr_value)
+        self.opt_policy, self.opt_value = self.optimizers_for(self.hp_values())  # init is value-free
+
+    def optimizers_for(self, hp):
+        """(policy, value) optimizers with the step sizes of `hp` (traced inside the loop: data)."""
+        c = self.config
+        return base.make_optimizer(c.optimizer, hp["lr_policy"]), base.make_optimizer(c.optimizer, hp["lr_value"])
 
     def _init(self, key):
         key, kp, kv = jax.random.split(key, 3)
@@ -68,6 +72,7 @@ class ReinforceTrainer(base.Trainer):
             "key": key,
             "cum_steps": jnp.zeros((), jnp.int32),
             "finite": jnp.array(True),
+            "hp": self.hp_values(),
         }
 
     def rollout(self, policy, key):
@@ -91,14 +96,14 @@ class ReinforceTrainer(base.Trainer):
         _, traj = lax.scan(step, (obs, state, jnp.array(True)), jax.random.split(k_steps, self.max_steps))
         return traj
 
-    def episode_losses(self, policy, value, obs, action, reward, mask):
+    def episode_losses(self, policy, value, obs, action, reward, mask, hp=None):
         """(policy_loss, value_loss, v) of one padded episode."""
-        c = self.config
-        returns = losses.discounted_returns(reward, mask, c.gamma)
+        c, gamma = self.config, self._hp(hp)["gamma"]
+        returns = losses.discounted_returns(reward, mask, gamma)
         log_pi = jax.nn.log_softmax(networks.mlp_apply(policy, obs))
         log_prob = jnp.take_along_axis(log_pi, action[:, None], axis=1)[:, 0]
         v = networks.mlp_apply(value, obs)[:, 0]
-        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, c.gamma, c.discount_policy_gradient)
+        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, gamma, c.discount_policy_gradient)
         return pl, vl, v
 
     def update(self, carry, traj):
@@ -106,14 +111,15 @@ class ReinforceTrainer(base.Trainer):
         obs, action, reward, mask = traj
 
         def objective(nets):
-            pl, vl, v = self.episode_losses(nets[0], nets[1], obs, action, reward, mask)
+            pl, vl, v = self.episode_losses(nets[0], nets[1], obs, action, reward, mask, carry["hp"])
             return pl + vl, v
 
         (loss, v), (g_policy, g_value) = jax.value_and_grad(objective, has_aux=True)(
             (carry["policy"], carry["value"])
         )
-        up, opt_policy = self.opt_policy.update(g_policy, carry["opt_policy"], carry["policy"])
-        uv, opt_value = self.opt_value.update(g_value, carry["opt_value"], carry["value"])
+        opt_p, opt_v = self.optimizers_for(carry["hp"])
+        up, opt_policy = opt_p.update(g_policy, carry["opt_policy"], carry["policy"])
+        uv, opt_value = opt_v.update(g_value, carry["opt_value"], carry["value"])
         policy = jax.tree.map(jnp.add, carry["policy"], up)
         value = jax.tree.map(jnp.add, carry["value"], uv)
         finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite((policy, value))
