@@ -218,9 +218,11 @@ def reproduce(
 
 from gymlab.experiments.validate import register as _register_validate  # noqa: E402
 from gymlab.report.commands import register as _register_report  # noqa: E402  (plot, report)
+from gymlab.sweep_cli import register as _register_sweep  # noqa: E402
 
 _register_report(app)
 _register_validate(app)
+_register_sweep(app)
 
 
 def _config_env(path: Path) -> str:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.experiments import _io, _trees, backend, records as records_mod
+from gymlab.experiments import _io, _lock, _trees, backend, records as records_mod
 from gymlab.experiments import config as config_mod
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
 from gymlab.experiments.metadata import CompileClock, machine, now, versions
@@ -47,7 +47,7 @@ def folder_status(out: Path) -> str:
         return "missing"
     if not out.is_dir():
         return "foreign"
-    if not any(out.iterdir()):
+    if not any(p.name != _lock.LOCK_NAME for p in out.iterdir()):
         return "empty"
     if not (out / "config.yaml").is_file():
         return "foreign"
@@ -58,14 +58,28 @@ def folder_status(out: Path) -> str:
 
 
 def run_experiment(
-    exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False
+    exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False, *,
+    keys: Any = None, hp: dict[str, np.ndarray] | None = None, finish: Any = None,
 ) -> Path:
     """Train (or resume, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
-    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder.
+    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder, or
+    one that another process is writing (one writer per folder: `_lock`).
     Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
+    For sweeps (`sweep.py`): `keys` replace the runs' keys, `hp` ({name: [runs] values}) the carries'
+    numeric hyperparameters, and `finish(out, exp_config, trainer, carries, state, wall, compile_s)`
+    writes the final files in place of `_finish`.
     """
     out = Path(out_dir)
+    if folder_status(out) == "foreign":
+        raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
+    out.mkdir(parents=True, exist_ok=True)
+    with _lock.exclusive(out):
+        return _run_locked(exp_config, out, progress, quiet, keys, hp, finish or _finish)
+
+
+def _run_locked(exp_config, out, progress, quiet, keys, hp, finish) -> Path:
+    """`run_experiment` while this process holds the folder's lock."""
     say = _Say(quiet)
     if _prepare_folder(out, exp_config) == "complete":
         say(f"{out} is already complete; nothing to train (results: {out / 'records.parquet'})")
@@ -75,7 +89,9 @@ def run_experiment(
     trainer = algo.make_trainer(config_mod.agent_config(exp_config), exp_config["env"])
     batch = backend.batched(trainer)
     runs, episodes, chunk = exp_config["runs"], exp_config["episodes"], exp_config["chunk_episodes"]
-    carries = batch.init(backend.run_keys(exp_config["seed"], runs))
+    carries = batch.init(backend.run_keys(exp_config["seed"], runs) if keys is None else keys)
+    if hp is not None:
+        carries = _with_hp(carries, hp)
     carries, state = _load_checkpoint(out, carries)
     if state.done:
         say(f"resuming {out} at episode {state.done} of {episodes}")
@@ -108,16 +124,23 @@ def run_experiment(
                 f"run the same command with --out {out} to resume"
             ) from None
     with _io.deferred_sigint():
-        _finish(out, exp_config, trainer, carries, state, *elapsed())
+        finish(out, exp_config, trainer, carries, state, *elapsed())
     say(f"done: {out}")
     return out
+
+
+def _with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
+    """`carries` with their numeric hyperparameters (`carries["hp"]`) replaced by the per-run `hp`."""
+    import jax.numpy as jnp
+
+    if set(hp) != set(carries.get("hp", {})):
+        raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's {sorted(carries.get('hp', {}))}")
+    return dict(carries, hp={k: jnp.asarray(np.asarray(v, np.float32)) for k, v in hp.items()})
 
 
 def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
     """Check `out` against `exp_config` (writing config.yaml into a new folder); its folder_status."""
     status = folder_status(out)
-    if status == "foreign":
-        raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
     if status in ("complete", "partial"):
         saved = config_mod.load_yaml_config(out / "config.yaml")
         differ = config_mod.config_differences(saved, exp_config)
@@ -129,7 +152,6 @@ def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
         for stale in out.rglob(f".*{_io.TMP_SUFFIX}"):
             stale.unlink(missing_ok=True)
         return status
-    out.mkdir(parents=True, exist_ok=True)
     _io.write_yaml(out / "config.yaml", exp_config)
     return "new"
 

@@ -95,21 +95,23 @@ def bootstrap_ci(
     confidence: float = CONFIDENCE,
     n_resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
+    statistic: Any = np.mean,
 ) -> tuple[float, float]:
-    """Bootstrap CI of the mean (scipy BCa, fixed seed: deterministic); (v, v) if all equal, NaN if n < 2."""
+    """Bootstrap CI of the mean, or of `statistic(x, axis)` (scipy BCa, fixed seed: deterministic); (v, v)
+    if all equal, NaN if n < 2."""
     values = np.asarray(values, dtype=float)
     if values.size < 2:
         return math.nan, math.nan
     if np.ptp(values) == 0:
         return float(values[0]), float(values[0])
     res = scipy.stats.bootstrap(
-        (values,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="BCa",
+        (values,), statistic, confidence_level=confidence, n_resamples=n_resamples, method="BCa",
         rng=np.random.default_rng(seed),
     )
     low, high = res.confidence_interval
     if not (np.isfinite(low) and np.isfinite(high)):  # BCa can degenerate on few distinct values
         res = scipy.stats.bootstrap(
-            (values,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="percentile",
+            (values,), statistic, confidence_level=confidence, n_resamples=n_resamples, method="percentile",
             rng=np.random.default_rng(seed),
         )
         low, high = res.confidence_interval

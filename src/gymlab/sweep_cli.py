@@ -1,0 +1,62 @@
+"""The `gymlab sweep` command, added to the Typer app by `register(app)` (the CLI layer: only it imports typer)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+Many = list[str] | None
+
+
+def register(app: typer.Typer) -> None:
+    """Add the `sweep` command to `app`."""
+    from gymlab.cli import _emit_json, _user_errors
+
+    @app.command("sweep")
+    @_user_errors
+    def sweep(
+        algo: Annotated[str, typer.Argument(help="Algorithm: reinforce or dqn.", show_default=False)],
+        env: Annotated[str, typer.Argument(help="Environment id, as for `gymlab train`.", show_default=False)],
+        grid: Annotated[Many, typer.Option("--grid", metavar="KEY=V1,V2,...",
+                                           help="Values of one key (repeatable: the Cartesian product); "
+                                                "tuple values join items with x, e.g. hidden=64x64,128x128.")] = None,
+        random: Annotated[int, typer.Option("--random", metavar="N", min=0,
+                                            help="N seeded random draws from --space.")] = 0,
+        space: Annotated[Many, typer.Option("--space", metavar="KEY=DIST",
+                                            help="KEY=log:LO:HI, KEY=uniform:LO:HI or KEY=choice:A,B (repeatable).")] = None,
+        spec: Annotated[Path | None, typer.Option("--spec", metavar="FILE.yaml",
+                                                  help="YAML sweep file (grid/random/space/set/...); "
+                                                       "command-line options win.")] = None,
+        preset: Annotated[str | None, typer.Option(help="Named preset of values (see `gymlab presets`).")] = None,
+        config: Annotated[Path | None, typer.Option("--config", metavar="FILE.yaml",
+                                                    help="YAML file of values; wins over the preset.")] = None,
+        set_: Annotated[Many, typer.Option("--set", metavar="KEY=VALUE",
+                                           help="One value shared by every cell (repeatable).")] = None,
+        runs: Annotated[str | None, typer.Option(metavar="R", help="Runs per cell (same keys in every cell).")] = None,
+        episodes: Annotated[str | None, typer.Option(metavar="N", help="Episodes per run.")] = None,
+        seed: Annotated[str | None, typer.Option(metavar="S", help="Sweep seed; run i of every cell uses (S, i).")] = None,
+        confirm: Annotated[int, typer.Option(metavar="K", min=0,
+                                             help="Re-run the top K cells on fresh run keys and confirm the best.")] = 0,
+        yes: Annotated[bool, typer.Option("--yes", help="Allow more cells than the limit.")] = False,
+        out: Annotated[Path | None, typer.Option(help="Sweep folder (default results/sweep-ALGO-ENV). "
+                                                      "Rerunning the same command on it resumes.")] = None,
+        quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars or status lines.")] = False,
+        json_out: Annotated[bool, typer.Option("--json", help="Print ranking.json on stdout.")] = False,
+    ) -> None:
+        """Train every cell of a grid or random search (one compiled program per structure), rank the cells."""
+        from gymlab.experiments import sweep as sweep_mod
+        from gymlab.experiments import sweep_score, sweep_spec
+        from gymlab.experiments.config import parse_set
+
+        made = sweep_mod.run_sweep(
+            algo, env, out or Path("results") / f"sweep-{algo}-{env}", grid=sweep_spec.parse_grid(grid or []),
+            random=random, space=sweep_spec.parse_space(space or []), preset=preset, config_file=config,
+            overrides=parse_set(set_ or []), runs=runs, episodes=episodes, seed=seed, spec_file=spec,
+            confirm=confirm, yes=yes, progress=not json_out, quiet=quiet)
+        if json_out:
+            _emit_json(made["ranking"])
+        else:
+            typer.echo(sweep_score.format_ranking(made["ranking"]))
+            typer.echo(f"sweep: {made['out']}")
