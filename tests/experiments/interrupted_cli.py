@@ -1,6 +1,8 @@
 """`gymlab` run as a subprocess with a handicap, for the resume tests (see test_resume.py).
 
 GYMLAB_TEST_MODE=slow: every chunk waits 0.3 s first, so the test can kill the process mid-run.
+GYMLAB_TEST_MODE=gated: after two chunks, every chunk waits until the file GYMLAB_TEST_GATE exists (the
+tests hold a process mid-run for as long as they need).
 GYMLAB_TEST_MODE=die-in-save: the process SIGKILLs itself while writing its second checkpoint, after
 the temporary file is written and before it replaces the old checkpoint.
 """
@@ -21,8 +23,9 @@ from gymlab.experiments import _io, backend  # noqa: E402
 
 MODE = os.environ.get("GYMLAB_TEST_MODE", "")
 
-if MODE == "slow":
+if MODE in ("slow", "gated"):
     real_batched = backend.batched
+    chunks = []
 
     def slow_batched(trainer):
         batch = real_batched(trainer)
@@ -30,6 +33,9 @@ if MODE == "slow":
 
         def slow_run(carries, n):
             time.sleep(0.3)
+            chunks.append(n)
+            while MODE == "gated" and len(chunks) > 2 and not os.path.exists(os.environ["GYMLAB_TEST_GATE"]):
+                time.sleep(0.05)
             return run(carries, n)
 
         batch.run_episodes = slow_run

@@ -131,11 +131,12 @@ def _run_locked(exp_config, out, progress, quiet, keys, hp, finish) -> Path:
 
 def _with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
     """`carries` with their numeric hyperparameters (`carries["hp"]`) replaced by the per-run `hp`."""
-    import jax.numpy as jnp
+    import jax
 
     if set(hp) != set(carries.get("hp", {})):
         raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's {sorted(carries.get('hp', {}))}")
-    return dict(carries, hp={k: jnp.asarray(np.asarray(v, np.float32)) for k, v in hp.items()})
+    per_run = next(x for x in jax.tree.leaves(carries) if x.ndim == 1)  # placed as the other [runs] arrays
+    return dict(carries, hp={k: jax.device_put(np.asarray(v, np.float32), per_run.sharding) for k, v in hp.items()})
 
 
 def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
