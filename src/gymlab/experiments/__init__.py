@@ -9,6 +9,13 @@
     res = results.load(folder)                    # Results(config, metadata, records: DataFrame, ...)
     params = results.load_params(folder, run=0)   # nested dict of numpy arrays
 
-The folder layout is in docs/architecture.md ("experiments: a results folder"). Bad input and damaged
+Sweeps (every cell of a grid or random search x every run, one compiled program per structure)::
+
+    from gymlab.experiments.sweep import run_sweep
+    made = run_sweep("dqn", "CartPole-v0", "sweeps/lr", grid={"lr": [1e-4, 5e-4, 1e-3]},
+                     overrides=[("runs", "20"), ("episodes", "500")], confirm=2)
+    made["ranking"], made["rows"]                 # ranking.json, sweep.parquet (a DataFrame)
+
+The folder layouts are in docs/architecture.md ("experiments: a results folder"). Bad input and damaged
 folders raise `errors.ExperimentError` (a `gymlab.errors.GymlabError`) with a one-line message.
 """
