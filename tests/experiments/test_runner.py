@@ -31,8 +31,8 @@ def run(config, out):
 
 def test_a_complete_folder_has_the_documented_files(fake, tmp_path):
     out = run(fake_config(), tmp_path / "exp")
-    assert sorted(p.name for p in out.iterdir()) == ["config.yaml", "metadata.json", "params", "records.parquet",
-                                                     "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == [".gymlab.lock", "config.yaml", "metadata.json", "params",
+                                                     "records.parquet", "summary.json"]
     assert yaml.safe_load((out / "config.yaml").read_text()) == fake_config()
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["status"] == "complete" and meta["seed"] == 0 and meta["episodes_done"] == 10

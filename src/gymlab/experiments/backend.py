@@ -17,6 +17,13 @@ def get_algo(name: str) -> Any:
     return agents.get(name)
 
 
+def numeric_fields(algo: str) -> tuple[str, ...]:
+    """The fields of `algo`'s Config that travel as per-run data (carry["hp"]); the rest is structural."""
+    from gymlab.agents import base
+
+    return base.numeric_fields(get_algo(algo).Config)
+
+
 def is_host_loop(trainer: Any) -> bool:
     """Whether `trainer` steps a real Gymnasium env (gymnasium:<id>) in a host loop, not a JAX env."""
     return hasattr(trainer, "batched")

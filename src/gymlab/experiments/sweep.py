@@ -121,11 +121,19 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
 def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], progress: bool, quiet: bool) -> None:
     """All runs of the cells `configs` (one structure) as one runner experiment in `folder`."""
     first, runs = configs[0], configs[0]["runs"]
-    trainer = backend.get_algo(first["algo"]).make_trainer(config_mod.agent_config(first), first["env"])
+    # The group's trainer has the Config defaults as numeric values (the carries get the cells'), so
+    # every program it compiles, init included, is the same for any values: another sweep of this
+    # structure finds them all in the compile cache.
+    algo = backend.get_algo(first["algo"])
+    defaults = algo.Config()
+    structure = dataclasses.replace(config_mod.agent_config(first),
+                                    **{k: getattr(defaults, k) for k in backend.numeric_fields(first["algo"])})
+    trainer = algo.make_trainer(structure, first["env"])
     per_cell = [trainer.hp_values(config_mod.agent_config(c)) for c in configs]
     hp = {k: np.repeat(np.array([v[k] for v in per_cell], np.float32), runs) for k in per_cell[0]}
     keys = np.tile(np.asarray(backend.run_keys(first["seed"], runs)), (len(configs), 1))
-    group_config = dict(first, runs=runs * len(configs), cells=[str(o.name) for o in outs],
+    agent = config_mod._plain(dataclasses.asdict(structure))
+    group_config = dict(first, agent=agent, runs=runs * len(configs), cells=[str(o.name) for o in outs],
                         hp={k: [float(x) for x in v[::runs]] for k, v in hp.items()})
     finish = functools.partial(_write_cells, configs, outs)
     runner.run_experiment(group_config, folder, progress=progress, quiet=quiet, keys=keys, hp=hp, finish=finish)
@@ -138,6 +146,7 @@ def _write_cells(configs: list[dict[str, Any]], outs: list[Path], folder: Path, 
 
     runs = configs[0]["runs"]
     records = records_mod.concat_chunks(state.chunks)
+    carries = jax.device_get(carries)  # sliced on the host: slicing device arrays would compile per slice
     for j, (cfg, cell_out) in enumerate(zip(configs, outs)):
         part = slice(j * runs, (j + 1) * runs)
         cell_out.mkdir(parents=True, exist_ok=True)

@@ -155,9 +155,7 @@ def spec_base(spec: dict[str, Any]) -> dict[str, Any]:
 
 def group_cells(spec: dict[str, Any], configs: list[dict[str, Any]]) -> list[list[int]]:
     """Indices of the cells that share every structural field (one compiled program each), in order."""
-    from gymlab.agents import base as agents_base
-
-    numeric = set(agents_base.numeric_fields(backend.get_algo(spec["algo"]).Config))
+    numeric = set(backend.numeric_fields(spec["algo"]))
     groups: dict[str, list[int]] = {}
     for i, cfg in enumerate(configs):
         key = repr(sorted((k, v) for k, v in cfg["agent"].items() if k not in numeric))
