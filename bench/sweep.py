@@ -79,7 +79,8 @@ def in_process(tmp: Path, runs: int, episodes: int) -> None:
           f"us/run-step")
     print(f"sweep / experiment per run-step: {(loop_sw / sw_steps) / (loop_one / one_steps):.3f} training loop "
           f"(target <= 1.1), {per_sw / per_one:.3f} end to end (cell folders and scores included); "
-          f"same compiles as one experiment: {'yes' if sw_n == one_n else 'NO'}")
+          f"compiled once, not per cell: {'yes' if sw_n <= one_n else 'NO'} (the experiment, run first, also "
+          f"compiles the small shared programs)")
 
 
 def as_commands(tmp: Path, runs: int, episodes: int) -> None:
