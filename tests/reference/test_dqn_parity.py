@@ -62,7 +62,7 @@ def run_both(config: dqn.Config, env_id: str, seed: int = 0) -> tuple[float, flo
     online = networks.mlp_init(jax.random.PRNGKey(seed), trainer.sizes)
     # what update() reads of a carry (a whole trainer.init would also build the replay memory)
     carry = {"online": online, "target": online, "opt_state": trainer.optimizer.init(online),
-             "cum_steps": jnp.zeros((), jnp.int32)}
+             "cum_steps": jnp.zeros((), jnp.int32), "hp": trainer.hp_values()}
     agent = ref_dqn.Agent(config, trainer.obs_dim, trainer.num_actions)
     agent.policy_net = torch_net_like(carry["online"])
     agent.target_net = torch_net_like(carry["online"])

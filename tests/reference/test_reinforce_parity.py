@@ -47,7 +47,7 @@ def run_both(config: reinforce.Config, env_id: str, reward: float, seed: int = 0
     kp, kv = jax.random.split(jax.random.PRNGKey(seed))
     policy, value = networks.mlp_init(kp, trainer.policy_sizes), networks.mlp_init(kv, trainer.value_sizes)
     carry = {"policy": policy, "value": value, "opt_policy": trainer.opt_policy.init(policy),
-             "opt_value": trainer.opt_value.init(value), "finite": jnp.array(True)}
+             "opt_value": trainer.opt_value.init(value), "finite": jnp.array(True), "hp": trainer.hp_values()}
     agent = ref_reinforce.Agent(config, trainer.obs_dim, trainer.num_actions)
     agent.policy, agent.value = torch_net_like(policy), torch_net_like(value)
     agent.opt_policy = type(agent.opt_policy)(agent.policy.parameters(), lr=config.lr_policy)

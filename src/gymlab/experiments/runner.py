@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.experiments import _io, _trees, continuation, records as records_mod, units
+from gymlab.experiments import _io, _lock, _trees, continuation, records as records_mod, units
 from gymlab.experiments import config as config_mod
 from gymlab.experiments import memory
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
@@ -50,7 +50,7 @@ def folder_status(out: Path) -> str:
         return "missing"
     if not out.is_dir():
         return "foreign"
-    if not any(out.iterdir()):
+    if not any(p.name != _lock.LOCK_NAME for p in out.iterdir()):
         return "empty"
     if not (out / "config.yaml").is_file():
         return "foreign"
@@ -62,25 +62,40 @@ def folder_status(out: Path) -> str:
 
 def run_experiment(
     exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False,
-    tensorboard: str | Path | None = None, backend: Any = None,
+    tensorboard: str | Path | None = None, backend: Any = None, *,
+    keys: Any = None, hp: dict[str, np.ndarray] | None = None, finish: Any = None,
 ) -> Path:
     """Train (or resume, continue, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
-    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder; a
-    config whose estimated memory (`memory.check_fits`) exceeds what the machine has
-    available; a folder whose config differs from `exp_config` only by fewer `episodes` is continued to the new
-    budget (experiments/continuation.py). Ctrl-C saves the finished chunks and raises TrainingInterrupted
-    (whose message says how to resume). With `tensorboard` (a folder), every run's scalars are written
-    there after every chunk (experiments/tensorboard.py), also for a folder found complete.
-    `backend` is where the runs train (units.LocalBackend(), the default, or a ray_backend.RayBackend);
-    the folder and its checkpoints are the same for every backend, so one can resume another's.
+    Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder, one
+    that another process is writing (one writer per folder: `_lock`), and a config whose estimated
+    memory (`memory.check_fits`) exceeds what the machine has available; a folder whose config differs
+    from `exp_config` only by fewer `episodes` is continued to the new budget (experiments/continuation.py).
+    Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
+    With `tensorboard` (a folder), every run's scalars are written there after every chunk
+    (experiments/tensorboard.py), also for a folder found complete. `backend` is where the runs train
+    (units.LocalBackend(), the default, or a ray_backend.RayBackend); the folder and its checkpoints are
+    the same for every backend, so one can resume another's. For sweeps (`sweep.py`, local backend):
+    `keys` replace the runs' keys, `hp` ({name: [runs] values}) the carries' numeric hyperparameters, and
+    `finish(out, exp_config, trainer, carries, state, boundary, wall, compile_s)` writes the final files
+    in place of `_finish`.
     """
     out = Path(out_dir)
-    say = Say(quiet)
     memory.check_fits(exp_config)  # before the folder is touched
+    if folder_status(out) == "foreign":
+        raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
     tb = _tensorboard_module() if tensorboard is not None else None
     if tb is not None:
         tb.check_folder(tensorboard, exp_config)
+    out.mkdir(parents=True, exist_ok=True)
+    with _lock.exclusive(out):
+        return _run_locked(exp_config, out, progress, quiet, (tb, tensorboard), backend, keys, hp, finish or _finish)
+
+
+def _run_locked(exp_config, out, progress, quiet, tb_out, backend, keys, hp, finish) -> Path:
+    """`run_experiment` while this process holds the folder's lock."""
+    tb, tensorboard = tb_out
+    say = Say(quiet)
     status = _prepare_folder(out, exp_config)
     if status == "complete":
         if tb is not None:
@@ -91,7 +106,9 @@ def run_experiment(
     trainer = units.make_trainer(exp_config)
     session = (backend or units.LocalBackend()).session(exp_config, trainer)
     runs, episodes, chunk = exp_config["runs"], exp_config["episodes"], exp_config["chunk_episodes"]
-    carries = session.init()
+    carries = session.init() if keys is None else session.init_keys(keys)
+    if hp is not None:
+        carries = _with_hp(carries, hp)
     if status == "continue":
         _start_continuation(out, exp_config)
     carries, state = _load_checkpoint(out, carries)
@@ -122,7 +139,7 @@ def run_experiment(
                     f"run the same command with --out {out} to resume"
                 ) from None
         with _io.deferred_sigint():
-            _finish(out, exp_config, trainer, carries, state, boundary, *elapsed())
+            finish(out, exp_config, trainer, carries, state, boundary, *elapsed())
     finally:
         if log is not None:
             log.close()
@@ -161,12 +178,20 @@ def _tensorboard_module() -> Any:
     return tensorboard
 
 
+def _with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
+    """`carries` with their numeric hyperparameters (`carries["hp"]`) replaced by the per-run `hp`."""
+    import jax
+
+    if set(hp) != set(carries.get("hp", {})):
+        raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's {sorted(carries.get('hp', {}))}")
+    per_run = next(x for x in jax.tree.leaves(carries) if x.ndim == 1)  # placed as the other [runs] arrays
+    return dict(carries, hp={k: jax.device_put(np.asarray(v, np.float32), per_run.sharding) for k, v in hp.items()})
+
+
 def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
     """Check `out` against `exp_config` (writing config.yaml into a new or partial folder whose budget
     grows); its folder_status, or "continue" for a complete folder to continue to more episodes."""
     status = folder_status(out)
-    if status == "foreign":
-        raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
     if status in ("complete", "partial"):
         saved = config_mod.load_yaml_config(out / "config.yaml")
         differ = config_mod.config_differences(saved, exp_config)
@@ -183,7 +208,6 @@ def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
         if grows:  # a partial folder: its checkpoint is at a chunk boundary, the new budget follows on
             _io.write_yaml(out / "config.yaml", exp_config)
         return status
-    out.mkdir(parents=True, exist_ok=True)
     _io.write_yaml(out / "config.yaml", exp_config)
     return "new"
 

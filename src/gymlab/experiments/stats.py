@@ -113,7 +113,7 @@ def bootstrap_ci(
     confidence: float = CONFIDENCE,
     n_resamples: int = BOOTSTRAP_RESAMPLES,
     seed: int = BOOTSTRAP_SEED,
-    statistic=np.mean,
+    statistic: Any = np.mean,
 ) -> tuple[float, float]:
     """Bootstrap CI of `statistic` (the mean; or e.g. `iqm`; must take `axis`) by scipy BCa with a fixed
     seed (deterministic); (v, v) if all values are equal, NaN if n < 2."""

@@ -113,6 +113,10 @@ class _LocalSession:
     def init(self) -> Any:
         return self.batch.init(backend.run_keys(self.exp_config["seed"], self.exp_config["runs"]))
 
+    def init_keys(self, keys: Any) -> Any:
+        """Carries from explicit run keys (a sweep's cells share them: common random numbers)."""
+        return self.batch.init(keys)
+
     def advance(self, carries: Any, n: int) -> tuple[Any, dict]:
         return self.batch.run_episodes(carries, n)
 
