@@ -39,10 +39,21 @@ def run_file(out: Path, run: int) -> Path:
 def run_reference(exp_config: dict[str, Any], out: str | Path, workers: int = 2, quiet: bool = True) -> Path:
     """Train the missing reference runs of `exp_config` (a config with `reference: pytorch`) in `workers`
     processes, then write the folder's final files; the folder's path."""
-    from gymlab.experiments import runner
+    from gymlab.experiments import _lock, runner
+    from gymlab.experiments.errors import ExperimentError
 
     out = Path(out)
     check_reference(exp_config)
+    if runner.folder_status(out) == "foreign":
+        raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
+    out.mkdir(parents=True, exist_ok=True)
+    with _lock.exclusive(out):  # one writer per folder, as the runner
+        return _run_reference_locked(exp_config, out, workers, quiet)
+
+
+def _run_reference_locked(exp_config: dict[str, Any], out: Path, workers: int, quiet: bool) -> Path:
+    from gymlab.experiments import runner
+
     if runner._prepare_folder(out, exp_config) == "complete":
         return out
     (out / RUNS_DIR).mkdir(exist_ok=True)
