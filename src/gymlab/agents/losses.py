@@ -8,15 +8,19 @@ from jax import lax
 
 
 def discounted_returns(rewards: jax.Array, mask: jax.Array, gamma: float) -> jax.Array:
-    """G_t = sum_{k>t} gamma^(k-t-1) R_k over the valid steps (`mask`); 0 on padding steps."""
+    """G_t = sum_{k>t} gamma^(k-t-1) R_k over the valid steps (`mask`, a prefix: an episode's steps);
+    0 on padding steps. A while_loop back from the last valid step: it pays only for the episode's
+    length, with the same float operations as a reverse scan over all steps (whose padding adds 0)."""
     rewards = jnp.where(mask, rewards, 0.0)
 
-    def back(g_next, r):
-        g = r + gamma * g_next
-        return g, g
+    def back(c):
+        t, g_next, out = c
+        g = rewards[t] + gamma * g_next
+        return t - 1, g, out.at[t].set(g)
 
-    _, returns = lax.scan(back, jnp.zeros((), rewards.dtype), rewards, reverse=True)
-    return jnp.where(mask, returns, 0.0)
+    last = jnp.sum(mask.astype(jnp.int32)) - 1
+    init = (last, jnp.zeros((), rewards.dtype), jnp.zeros_like(rewards))
+    return lax.while_loop(lambda c: c[0] >= 0, back, init)[2]
 
 
 def reinforce_losses(

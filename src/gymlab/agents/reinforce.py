@@ -1,8 +1,8 @@
 """REINFORCE with a learned state-value baseline (Sutton & Barto 2nd ed. §13.4, episodic).
 
-Each episode is generated with the current policy inside a fixed-size `lax.scan` of
-`max_steps_in_episode` steps; steps after the episode's end are masked out (their observations are
-zeroed so nothing non-finite can leak into the gradients). Then one update per network over the whole
+Each episode is generated with the current policy inside a `lax.while_loop` that stops at the
+episode's end, into buffers of `max_steps_in_episode` steps; the steps after the end are masked out
+(their observations are zero, so nothing non-finite can leak into the gradients). Then one update per network over the whole
 episode: the value step on sum_t delta_t^2 / 2 and the policy step on -sum_t gamma^t delta_t ln pi,
 each with its own optimizer and step size (alpha_w, alpha_theta). With plain SGD this is exactly the
 book's per-step updates accumulated over the episode with the parameters held fixed during it.
@@ -71,25 +71,32 @@ class ReinforceTrainer(base.Trainer):
         }
 
     def rollout(self, policy, key):
-        """One episode under `policy`, padded to max_steps: obs [T, d], action, reward, mask [T]."""
+        """One episode under `policy`, padded to max_steps: obs [T, d], action, reward, mask [T].
+
+        A while_loop that stops when the episode ends (under vmap: when the group's longest one ends),
+        writing step t into fixed-size buffers; the padding stays zero (action 0), which the update
+        ignores. Step t uses the t-th of max_steps keys split up front, so the bits do not depend on
+        where the loop stops.
+        """
         env, params = self.env, self.env_params
         k_reset, k_steps = jax.random.split(key)
         obs, state = env.reset(k_reset, params)
+        keys = jax.random.split(k_steps, self.max_steps)
+        T = self.max_steps
+        bufs = (jnp.zeros((T, *obs.shape), obs.dtype), jnp.zeros((T,), jnp.int32), jnp.zeros((T,), jnp.float32),
+                jnp.zeros((T,), jnp.bool_))
 
-        def step(c, k):
-            obs, state, alive = c
-            k_act, k_env = jax.random.split(k)
+        def step(c):
+            t, obs, state, _, bufs = c
+            k_act, k_env = jax.random.split(keys[t])
             action = jax.random.categorical(k_act, networks.mlp_apply(policy, obs)).astype(jnp.int32)
             next_obs, next_state, reward, terminated, truncated, _ = env.step_env(k_env, state, action, params)
-            out = (jnp.where(alive, obs, 0.0), action, jnp.where(alive, reward, 0.0), alive)
-            done = jnp.logical_or(terminated, truncated)
-            # After the end, keep the final state: padding steps never see diverging dynamics.
-            keep = lambda new, old: jnp.where(alive, new, old)  # noqa: E731
-            nxt = (keep(next_obs, obs), jax.tree.map(keep, next_state, state), jnp.logical_and(alive, ~done))
-            return nxt, out
+            row = (obs, action, jnp.asarray(reward, jnp.float32), jnp.array(True))
+            bufs = tuple(b.at[t].set(x) for b, x in zip(bufs, row))
+            return t + 1, next_obs, next_state, ~jnp.logical_or(terminated, truncated), bufs
 
-        _, traj = lax.scan(step, (obs, state, jnp.array(True)), jax.random.split(k_steps, self.max_steps))
-        return traj
+        init = (jnp.zeros((), jnp.int32), obs, state, jnp.array(True), bufs)
+        return lax.while_loop(lambda c: c[3] & (c[0] < T), step, init)[4]
 
     def episode_losses(self, policy, value, obs, action, reward, mask):
         """(policy_loss, value_loss, v) of one padded episode."""

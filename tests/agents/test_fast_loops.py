@@ -1,0 +1,49 @@
+"""The optimized loops of the trainers against the straightforward reference loops, bit for bit."""
+
+import sys
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from gymlab import agents  # noqa: E402
+from gymlab.agents import batch, losses, reinforce  # noqa: E402
+from gymlab.experiments import presets  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).parent))
+import reference_loops  # noqa: E402
+
+
+def _assert_same_bits(a, b):
+    la, lb = jax.tree.leaves(a), jax.tree.leaves(b)
+    assert len(la) == len(lb)
+    for x, y in zip(la, lb):
+        np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+def test_returns_while_loop_equals_reverse_scan():
+    r = jax.random.normal(jax.random.PRNGKey(0), (50,))
+    for n in (0, 1, 17, 50):
+        mask = jnp.arange(50) < n
+        for gamma in (1.0, 0.99):
+            _assert_same_bits(jax.jit(losses.discounted_returns, static_argnums=2)(r, mask, gamma),
+                              reference_loops.scan_returns(r, mask, gamma))
+
+
+@pytest.mark.parametrize("env_id,episodes", [("CartPole-v0", 12), ("Acrobot-v1", 4)])
+def test_reinforce_while_loop_equals_fixed_scan_batched_and_resumed(env_id, episodes):
+    cfg = presets.get_preset("reinforce", env_id, "study")
+    fast = batch.BatchedTrainer(reinforce.make_trainer(cfg, env_id))
+    ref = batch.BatchedTrainer(reference_loops.ScanReinforceTrainer(cfg, env_id))
+    keys = jnp.stack([agents.run_key(3, i) for i in range(7)])  # 7 runs: groups of 5 with padding
+    want = ref.run_episodes(ref.init(keys), episodes)
+    got = fast.run_episodes(fast.init(keys), episodes)
+    lengths = np.asarray(want[1]["length"])
+    assert len(set(lengths.ravel().tolist())) > 3  # episodes of different lengths share a vmap group
+    _assert_same_bits(got, want)
+    # resumed in two calls: the same bits as one call
+    half, first = fast.run_episodes(fast.init(keys), episodes // 2)
+    rest, second = fast.run_episodes(half, episodes - episodes // 2)
+    _assert_same_bits((rest, jax.tree.map(lambda a, b: jnp.concatenate([a, b], 1), first, second)), want)
