@@ -7,20 +7,31 @@ import jax.numpy as jnp
 from jax import lax
 
 
-def discounted_returns(rewards: jax.Array, mask: jax.Array, gamma: float) -> jax.Array:
+def discounted_returns(rewards: jax.Array, mask: jax.Array, gamma: float, chunk: int = 25) -> jax.Array:
     """G_t = sum_{k>t} gamma^(k-t-1) R_k over the valid steps (`mask`, a prefix: an episode's steps);
-    0 on padding steps. A while_loop back from the last valid step: it pays only for the episode's
-    length, with the same float operations as a reverse scan over all steps (whose padding adds 0)."""
-    rewards = jnp.where(mask, rewards, 0.0)
+    0 on padding steps.
 
-    def back(c):
-        t, g_next, out = c
-        g = rewards[t] + gamma * g_next
-        return t - 1, g, out.at[t].set(g)
+    A reverse scan over chunks of `chunk` steps, in a while_loop from the chunk holding the last valid
+    step: it pays for the episode's length, not the buffer's, with the same float operations as one
+    reverse scan over all steps (whose padding only carries G = 0). Chunks, not single steps: under
+    vmap a while_loop selects its whole carry every iteration.
+    """
+    T = rewards.shape[0]
+    n = -(-T // chunk)
+    rewards = jnp.pad(jnp.where(mask, rewards, 0.0), (0, n * chunk - T))
 
-    last = jnp.sum(mask.astype(jnp.int32)) - 1
+    def back(g_next, r):
+        g = r + gamma * g_next
+        return g, g
+
+    def chunk_back(c):
+        i, g, out = c
+        g, seg = lax.scan(back, g, lax.dynamic_slice_in_dim(rewards, i * chunk, chunk), reverse=True)
+        return i - 1, g, lax.dynamic_update_slice_in_dim(out, seg, i * chunk, 0)
+
+    last = (jnp.sum(mask.astype(jnp.int32)) - 1) // chunk  # -1 for an empty episode: no iteration
     init = (last, jnp.zeros((), rewards.dtype), jnp.zeros_like(rewards))
-    return lax.while_loop(lambda c: c[0] >= 0, back, init)[2]
+    return jnp.where(mask, lax.while_loop(lambda c: c[0] >= 0, chunk_back, init)[2][:T], 0.0)
 
 
 def reinforce_losses(

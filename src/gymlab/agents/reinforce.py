@@ -1,9 +1,9 @@
 """REINFORCE with a learned state-value baseline (Sutton & Barto 2nd ed. §13.4, episodic).
 
-Each episode is generated with the current policy inside a `lax.while_loop` that stops at the
-episode's end, into buffers of `max_steps_in_episode` steps; the steps after the end are masked out
-(their observations are zero, so nothing non-finite can leak into the gradients). Then one update per network over the whole
-episode: the value step on sum_t delta_t^2 / 2 and the policy step on -sum_t gamma^t delta_t ln pi,
+Each episode is generated with the current policy in scans of a few steps inside a `lax.while_loop`
+that stops after the episode's end, into buffers of `max_steps_in_episode` steps; the steps after the
+end are masked out (their observations are zero, so nothing non-finite can leak into the gradients).
+Then one update per network over the whole episode: the value step on sum_t delta_t^2 / 2 and the policy step on -sum_t gamma^t delta_t ln pi,
 each with its own optimizer and step size (alpha_w, alpha_theta). With plain SGD this is exactly the
 book's per-step updates accumulated over the episode with the parameters held fixed during it.
 """
@@ -41,6 +41,9 @@ class Config:
         common.check_choice("optimizer", self.optimizer, ("adam", "sgd"))
 
 
+ROLLOUT_CHUNK = 25  # env steps per scan in the rollout's while_loop (divides 200 and 500)
+
+
 class ReinforceTrainer(base.Trainer):
     """One run of REINFORCE with baseline; `run_episodes` scans one episode per iteration."""
 
@@ -73,30 +76,42 @@ class ReinforceTrainer(base.Trainer):
     def rollout(self, policy, key):
         """One episode under `policy`, padded to max_steps: obs [T, d], action, reward, mask [T].
 
-        A while_loop that stops when the episode ends (under vmap: when the group's longest one ends),
-        writing step t into fixed-size buffers; the padding stays zero (action 0), which the update
-        ignores. Step t uses the t-th of max_steps keys split up front, so the bits do not depend on
-        where the loop stops.
+        Scans of ROLLOUT_CHUNK steps in a while_loop that stops after the chunk in which the episode
+        ends (under vmap: the group's longest one). Step t uses the t-th of max_steps keys split up
+        front, so the bits do not depend on where the loop stops; unvisited padding stays zero
+        (action 0), which the update ignores. Chunks, not single steps: under vmap a while_loop
+        selects its whole carry, the buffers included, every iteration.
         """
         env, params = self.env, self.env_params
         k_reset, k_steps = jax.random.split(key)
         obs, state = env.reset(k_reset, params)
-        keys = jax.random.split(k_steps, self.max_steps)
-        T = self.max_steps
-        bufs = (jnp.zeros((T, *obs.shape), obs.dtype), jnp.zeros((T,), jnp.int32), jnp.zeros((T,), jnp.float32),
-                jnp.zeros((T,), jnp.bool_))
+        T, C = self.max_steps, ROLLOUT_CHUNK
+        n = -(-T // C)
+        keys = jax.random.split(k_steps, T)
+        keys = jnp.concatenate([keys, jnp.repeat(keys[-1:], n * C - T, axis=0)])  # never used: done by T
 
-        def step(c):
-            t, obs, state, _, bufs = c
-            k_act, k_env = jax.random.split(keys[t])
+        def step(c, k):
+            obs, state, alive = c
+            k_act, k_env = jax.random.split(k)
             action = jax.random.categorical(k_act, networks.mlp_apply(policy, obs)).astype(jnp.int32)
             next_obs, next_state, reward, terminated, truncated, _ = env.step_env(k_env, state, action, params)
-            row = (obs, action, jnp.asarray(reward, jnp.float32), jnp.array(True))
-            bufs = tuple(b.at[t].set(x) for b, x in zip(bufs, row))
-            return t + 1, next_obs, next_state, ~jnp.logical_or(terminated, truncated), bufs
+            out = (jnp.where(alive, obs, 0.0), action, jnp.where(alive, reward, 0.0), alive)
+            done = jnp.logical_or(terminated, truncated)
+            # After the end, keep the final state: padding steps never see diverging dynamics.
+            keep = lambda new, old: jnp.where(alive, new, old)  # noqa: E731
+            nxt = (keep(next_obs, obs), jax.tree.map(keep, next_state, state), jnp.logical_and(alive, ~done))
+            return nxt, out
 
-        init = (jnp.zeros((), jnp.int32), obs, state, jnp.array(True), bufs)
-        return lax.while_loop(lambda c: c[3] & (c[0] < T), step, init)[4]
+        def chunk(c):
+            i, inner, bufs = c
+            inner, out = lax.scan(step, inner, lax.dynamic_slice_in_dim(keys, i * C, C))
+            return i + 1, inner, tuple(lax.dynamic_update_slice_in_dim(b, o, i * C, 0) for b, o in zip(bufs, out))
+
+        bufs = (jnp.zeros((n * C, *obs.shape), jnp.float32), jnp.zeros((n * C,), jnp.int32),
+                jnp.zeros((n * C,), jnp.float32), jnp.zeros((n * C,), jnp.bool_))
+        init = (jnp.zeros((), jnp.int32), (obs, state, jnp.array(True)), bufs)
+        bufs = lax.while_loop(lambda c: c[1][2] & (c[0] < n), chunk, init)[2]
+        return tuple(b[:T] for b in bufs)
 
     def episode_losses(self, policy, value, obs, action, reward, mask):
         """(policy_loss, value_loss, v) of one padded episode."""
