@@ -7,7 +7,7 @@ import math
 
 import jax
 import jax.numpy as jnp
-from flax import struct
+from gymlab.envs import _struct as struct
 
 from gymlab.envs import dynamics
 from gymlab.envs.core import Environment, float_dtype, time_limit

@@ -1,0 +1,90 @@
+"""REINFORCE pays for the steps it takes: time per actual env step against full-length episodes.
+
+    python bench/reinforce_steps.py [--env Acrobot-v1] [--runs 20] [--episodes 1000] [--chunk 200] [--reps 3]
+
+Trains `--runs` runs of the study preset in chunks of `--chunk` episodes (episodes shorten as the runs
+learn) and times each chunk again from its saved carries, alternating with the reference: the same
+trainer with episodes as a fixed scan over all max_steps steps (tests/agents/reference_loops.py), whose
+time per step is that of full-length episodes. Prints, per chunk and over the whole run, the median
+time per actual env step and its ratio to the reference's (target <= 1.25), and per paid step: the
+runs of a vmap group (batch.VMAP_GROUP, consecutive runs) step until the group's longest episode ends.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+from gymlab import _jax_setup
+
+_jax_setup.configure()
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from gymlab import agents  # noqa: E402
+from gymlab.agents import batch, reinforce  # noqa: E402
+from gymlab.experiments import presets  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "agents"))
+import reference_loops  # noqa: E402
+
+
+def timed(fn):
+    t = time.perf_counter()
+    out = jax.block_until_ready(fn())
+    return time.perf_counter() - t, out
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--env", default="Acrobot-v1")
+    p.add_argument("--runs", type=int, default=20)
+    p.add_argument("--episodes", type=int, default=1000)
+    p.add_argument("--chunk", type=int, default=200)
+    p.add_argument("--ref-episodes", type=int, default=20, help="episodes of each timed reference call")
+    p.add_argument("--reps", type=int, default=3)
+    args = p.parse_args(argv)
+    cfg = presets.get_preset("reinforce", args.env, "study")
+    fast = batch.BatchedTrainer(reinforce.make_trainer(cfg, args.env))
+    ref = batch.BatchedTrainer(reference_loops.ScanReinforceTrainer(cfg, args.env))
+    max_steps = fast.trainer.max_steps
+    keys = jnp.stack([agents.run_key(0, i) for i in range(args.runs)])
+    carries = [fast.init(keys)]
+    steps, paid = [], []
+    for _ in range(args.episodes // args.chunk):  # the run once, keeping the carries at chunk starts
+        nxt, rec = fast.run_episodes(carries[-1], args.chunk)
+        carries.append(nxt)
+        lengths = np.asarray(rec["length"])
+        steps.append(int(lengths.sum()))
+        groups = lengths.reshape(-1, batch.VMAP_GROUP, args.chunk).max(axis=1)  # a vmap group waits for its longest
+        paid.append(int(groups.sum()) * batch.VMAP_GROUP)
+    ref_carry = ref.init(keys)
+    ref.run_episodes(ref_carry, args.ref_episodes)
+    fast_t = [[] for _ in steps]
+    ref_t = []
+    for _ in range(args.reps):
+        ref_t.append(timed(lambda: ref.run_episodes(ref_carry, args.ref_episodes))[0])
+        for i in range(len(steps)):
+            fast_t[i].append(timed(lambda: fast.run_episodes(carries[i], args.chunk))[0])
+    full = statistics.median(ref_t) / (args.runs * args.ref_episodes * max_steps)
+    print(f"REINFORCE {args.env}, {args.runs} runs, study preset, median of {args.reps}")
+    print(f"  full-length reference (fixed scan of {max_steps} steps): {full * 1e6:.2f} us per env step")
+    for i, n in enumerate(steps):
+        t = statistics.median(fast_t[i])
+        mean_len = n / (args.runs * args.chunk)
+        print(f"  episodes {i * args.chunk:5d}-{(i + 1) * args.chunk:5d}: mean length {mean_len:6.1f}, "
+              f"{t / n * 1e6:.2f} us per actual step = {t / n / full:.3f}x full-length; per paid step "
+              f"(the vmap group's longest episode) {t / paid[i] / full:.3f}x")
+    total = sum(statistics.median(t) for t in fast_t)
+    print(f"  whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
+          f"{total / sum(steps) * 1e6:.2f} us per actual step = {total / sum(steps) / full:.3f}x full-length "
+          f"(per paid step {total / sum(paid) / full:.3f}x; the fixed scan would take {full * args.runs * args.episodes * max_steps:.2f} s)")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
