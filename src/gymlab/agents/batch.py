@@ -62,7 +62,7 @@ class BatchedTrainer:
     def init(self, keys: jax.Array) -> dict:
         """Carries of len(keys) runs, run r from keys[r]."""
         padded, runs = self._pad(jnp.asarray(keys))
-        return jax.tree.map(lambda x: x[:runs], self._init(padded))
+        return _unpad(self._init(padded), runs)
 
     def run_episodes(self, carries: dict, n: int) -> tuple[dict, dict]:
         """The next n episodes of every run: (carries, records with a leading [runs] axis)."""
@@ -70,9 +70,16 @@ class BatchedTrainer:
             step = functools.partial(self.trainer._run, n=n)
             self._runs[n] = self._sharded(lambda c: self._per_device(step, c))
         padded, runs = self._pad(carries)
-        out = self._runs[n](padded)
-        return jax.tree.map(lambda x: x[:runs], out)
+        return _unpad(self._runs[n](padded), runs)
 
     def policy_params(self, carries: dict) -> dict:
         """The per-run policy params (leading [runs] axis)."""
         return self.trainer.policy_params(carries)
+
+
+def _unpad(tree, runs: int):
+    """The first `runs` entries of every leaf; `tree` itself when nothing was padded (slicing every leaf
+    would dispatch, and at start-up compile, one small program per leaf shape)."""
+    if jax.tree.leaves(tree)[0].shape[0] == runs:
+        return tree
+    return jax.tree.map(lambda x: x[:runs], tree)

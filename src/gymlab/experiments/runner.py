@@ -1,10 +1,10 @@
 """The runner: all runs of an experiment trained together in chunks of episodes, each chunk saved.
 
-After every chunk the carries of all runs and the records so far go to one safetensors file,
+After every chunk but the last the carries of all runs and the records so far go to one safetensors file,
 `DIR/checkpoint/state.safetensors`, written atomically; a run killed at any moment (even SIGKILL)
 resumes from the last finished chunk and, because every chunk is the same compiled program on the same
-inputs, ends with records and parameters bit-identical to an uninterrupted run. When all episodes are
-done the final files are written (records.parquet, params/, summary.json, metadata.json last) and the
+inputs, ends with records and parameters bit-identical to an uninterrupted run. After the last chunk
+the final files are written (records.parquet, params/, summary.json, metadata.json last) and the
 checkpoint is removed.
 """
 
@@ -87,6 +87,7 @@ def run_experiment(
         return (state.wall_time_s + time.perf_counter() - session_start,
                 state.compile_time_s + CompileClock.seconds() - compile_start)
 
+    finished = False
     title = f"{exp_config['algo']} {exp_config['env']}, {runs} runs"
     with _progress_bar(progress and not quiet, title, episodes, state.done) as advance:
         try:
@@ -97,7 +98,11 @@ def run_experiment(
                 with _io.deferred_sigint():
                     state.chunks.append(chunk_records)
                     state.done += n
-                    _save_checkpoint(out, carries, state, *elapsed())
+                    if state.done < episodes:
+                        _save_checkpoint(out, carries, state, *elapsed())
+                    else:  # results written once: no checkpoint of the last chunk (a kill redoes it)
+                        _finish(out, exp_config, trainer, carries, state, *elapsed())
+                        finished = True
                 advance(n)
         except KeyboardInterrupt:
             with _io.deferred_sigint():
@@ -107,8 +112,9 @@ def run_experiment(
                 f"interrupted after {state.done} of {episodes} episodes (saved); "
                 f"run the same command with --out {out} to resume"
             ) from None
-    with _io.deferred_sigint():
-        _finish(out, exp_config, trainer, carries, state, *elapsed())
+    if not finished:  # a checkpoint (of an older gymlab) that already held every episode
+        with _io.deferred_sigint():
+            _finish(out, exp_config, trainer, carries, state, *elapsed())
     say(f"done: {out}")
     return out
 
