@@ -39,6 +39,7 @@ ABLATIONS = {
     "no replay write": {"write"},
     "no gather": {"gather"},
     "no cond": {"cond"},
+    "params check every step": {"+finite"},  # as before issue 13: all_finite(online) every step
 }
 
 
@@ -95,17 +96,21 @@ def ablated_body(tr: dqn.DQNTrainer, drop: set[str]):
         carry = dict(carry, **nets)
         if "records" in drop:
             return (carry, records, done_count), None
-        carry, row = _record(tr, carry, reward, done, q_sa, loss)
+        carry, row = _record(tr, carry, reward, done, q_sa, loss, "+finite" in drop)
         records = common.write_record(records, done_count, row, done)
         return (carry, records, done_count + done.astype(jnp.int32)), None
 
     return body
 
 
-def _record(tr, carry, reward, done, q_sa, loss):
+def _record(tr, carry, reward, done, q_sa, loss, every_step):
     """The running episode sums and the row of DQNTrainer.learn_and_record, given the loss."""
     ep = carry["ep"]
-    finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
+    finite = carry["finite"] & jnp.isfinite(loss)
+    if every_step:
+        finite = finite & common.all_finite(carry["online"])
+    else:
+        finite = lax.cond(done, lambda f, p: f & common.all_finite(p), lambda f, _: f, finite, carry["online"])
     ep = {"length": ep["length"] + 1, "return": ep["return"] + reward, "loss_sum": ep["loss_sum"] + loss,
           "loss_count": ep["loss_count"] + 1, "q_sum": ep["q_sum"] + q_sa}
     row = {"length": ep["length"], "return": ep["return"], "cum_steps": carry["cum_steps"],
@@ -195,7 +200,8 @@ def main(argv=None) -> None:
               f"{med['gymlab'] / floor:.3f}x the floor")
         for name in ABLATIONS:
             if name in med:
-                saved = "" if name == "full" else f", saves {(full - med[name]) * 1e6:5.1f} us vs full"
+                verb = "saves" if full > med[name] else "costs"
+                saved = "" if name == "full" else f", {verb} {abs(full - med[name]) * 1e6:5.1f} us vs full"
                 print(f"  {name:16s} (scan): {med[name] * 1e6:6.1f} us = {med[name] / floor:.3f}x{saved}")
 
 

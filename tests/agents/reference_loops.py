@@ -1,7 +1,8 @@
 """Straightforward reference loops that the optimized trainers must match bit for bit.
 
-They are the loops as first written (before the speed work of issue 13): REINFORCE's episode as a
-fixed-size `lax.scan` over all max_steps steps with the returns a reverse scan over all of them.
+They are the loops as first written (before the speed work of issue 13): DQN checking its params every
+step; REINFORCE's episode as a fixed-size `lax.scan` over all max_steps steps with the returns a
+reverse scan over all of them.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from gymlab.agents import losses, networks, reinforce
+from gymlab.agents import dqn, losses, networks, reinforce
 
 
 def scan_returns(rewards, mask, gamma):
@@ -55,3 +56,9 @@ class ScanReinforceTrainer(reinforce.ReinforceTrainer):
         v = networks.mlp_apply(value, obs)[:, 0]
         pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, c.gamma, c.discount_policy_gradient)
         return pl, vl, v
+
+
+class EveryStepCheckDQNTrainer(dqn.DQNTrainer):
+    """DQN checking its params' finiteness every step (the loop before issue 13)."""
+
+    check_params_every_step = True

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gymlab import agents  # noqa: E402
-from gymlab.agents import batch, losses, reinforce  # noqa: E402
+from gymlab.agents import batch, dqn, losses, reinforce  # noqa: E402
 from gymlab.experiments import presets  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -47,3 +47,20 @@ def test_reinforce_while_loop_equals_fixed_scan_batched_and_resumed(env_id, epis
     half, first = fast.run_episodes(fast.init(keys), episodes // 2)
     rest, second = fast.run_episodes(half, episodes - episodes // 2)
     _assert_same_bits((rest, jax.tree.map(lambda a, b: jnp.concatenate([a, b], 1), first, second)), want)
+
+
+@pytest.mark.parametrize("env_id,episodes", [("CartPole-v0", 15), ("Acrobot-v1", 1)])
+def test_dqn_loop_equals_reference_loop(env_id, episodes):
+    """A few hundred steps (Acrobot: a truncated 500-step episode) of 3 runs, then NaN params."""
+    cfg = presets.get_preset("dqn", env_id, "study")
+    fast = batch.BatchedTrainer(dqn.make_trainer(cfg, env_id))
+    ref = batch.BatchedTrainer(reference_loops.EveryStepCheckDQNTrainer(cfg, env_id))
+    keys = jnp.stack([agents.run_key(1, i) for i in range(3)])
+    want = ref.run_episodes(ref.init(keys), episodes)
+    got = fast.run_episodes(fast.init(keys), episodes)
+    assert int(np.asarray(want[0]["cum_steps"]).min()) >= 200
+    _assert_same_bits(got, want)
+    broken = dict(want[0], online=jax.tree.map(lambda x: x.at[1].set(jnp.nan), want[0]["online"]))
+    got, want = fast.run_episodes(broken, 2), ref.run_episodes(broken, 2)
+    assert not np.asarray(want[1]["finite"])[1].any() and np.asarray(want[1]["finite"])[0].all()
+    _assert_same_bits(got, want)

@@ -96,6 +96,7 @@ class DQNTrainer(base.Trainer):
 
     batch_mode = "map"  # bench/train.py speed, 20 runs: lax.map 77.6 vs vmap 136.6 us per run-step
     record_keys = (*common.RECORD_DTYPES, "epsilon")
+    check_params_every_step = False  # True: the params' finiteness checked every step, not at episode ends
 
     def __init__(self, config: Config, env_id: str):
         super().__init__(config, env_id)
@@ -200,7 +201,14 @@ class DQNTrainer(base.Trainer):
 
         nets, loss = lax.cond(learning, learn, lambda n, _: (n, jnp.zeros((), jnp.float32)), nets, k_learn)
         carry = dict(carry, **nets)
-        finite = carry["finite"] & jnp.isfinite(loss) & common.all_finite(carry["online"])
+        # The params' check only where an episode ends: non-finite params stay non-finite (NaN and inf
+        # propagate through the update), so the sticky flag is the same in every record and in the carry
+        # a call returns (it ends on an episode's end), without a pass over all params every step.
+        finite = carry["finite"] & jnp.isfinite(loss)
+        if self.check_params_every_step:  # the slow reference path (tests/agents/test_fast_loops.py)
+            finite = finite & common.all_finite(carry["online"])
+        else:
+            finite = lax.cond(done, lambda f, p: f & common.all_finite(p), lambda f, _: f, finite, carry["online"])
         ep = carry["ep"]
         ep = {
             "length": ep["length"] + 1,
