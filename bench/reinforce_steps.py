@@ -83,7 +83,8 @@ def main(argv=None) -> None:
     total = sum(statistics.median(t) for t in fast_t)
     print(f"  whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
           f"{total / sum(steps) * 1e6:.2f} us per actual step = {total / sum(steps) / full:.3f}x full-length "
-          f"(per paid step {total / sum(paid) / full:.3f}x; the fixed scan would take {full * args.runs * args.episodes * max_steps:.2f} s)")
+          f"(per paid step {total / sum(paid) / full:.3f}x; the fixed scan would take "
+          f"{full * args.runs * args.episodes * max_steps:.2f} s)")
 
 
 if __name__ == "__main__":

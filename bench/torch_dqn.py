@@ -24,8 +24,10 @@ def seconds_per_step(steps: int = 1500, warmup: int = 200, hidden: int = 64, thr
     random.seed(0)
     env = gymnasium.make("CartPole-v0")
     obs_dim, n_act = env.observation_space.shape[0], env.action_space.n
-    make = lambda: nn.Sequential(nn.Linear(obs_dim, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),  # noqa: E731
-                                 nn.Linear(hidden, n_act))
+    def make():
+        return nn.Sequential(nn.Linear(obs_dim, hidden), nn.ReLU(), nn.Linear(hidden, hidden), nn.ReLU(),
+                             nn.Linear(hidden, n_act))
+
     online, target = make(), make()
     target.load_state_dict(online.state_dict())
     opt = torch.optim.AdamW(online.parameters(), lr=1e-4, amsgrad=True, weight_decay=0.01)
