@@ -1,11 +1,12 @@
 """REINFORCE with a learned state-value baseline (Sutton & Barto 2nd ed. §13.4, episodic).
 
-Each episode is generated with the current policy inside a fixed-size `lax.scan` of
-`max_steps_in_episode` steps; steps after the episode's end are masked out (their observations are
-zeroed so nothing non-finite can leak into the gradients). Then one update per network over the whole
-episode: the value step on sum_t delta_t^2 / 2 and the policy step on -sum_t gamma^t delta_t ln pi,
-each with its own optimizer and step size (alpha_w, alpha_theta). With plain SGD this is exactly the
-book's per-step updates accumulated over the episode with the parameters held fixed during it.
+Each episode is generated with the current policy in scans of a few steps inside a `lax.while_loop`
+that stops after the episode's end, into buffers of `max_steps_in_episode` steps; the steps after the
+end are masked out (their observations are zero, so nothing non-finite can leak into the gradients).
+Then one update per network over the whole episode: the value step on sum_t delta_t^2 / 2 and the
+policy step on -sum_t gamma^t delta_t ln pi, each with its own optimizer and step size (alpha_w,
+alpha_theta). With plain SGD this is exactly the book's per-step updates accumulated over the episode
+with the parameters held fixed during it.
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ from jax import lax
 
 from gymlab.agents import base, common, losses, networks
 from gymlab.agents.reinforce_config import Config
+
+
+ROLLOUT_CHUNK = 25  # env steps per scan in the rollout's while_loop (divides 200 and 500)
 
 
 class ReinforceTrainer(base.Trainer):
@@ -53,10 +57,21 @@ class ReinforceTrainer(base.Trainer):
         }
 
     def rollout(self, policy, key):
-        """One episode under `policy`, padded to max_steps: obs [T, d], action, reward, mask [T]."""
+        """One episode under `policy`, padded to max_steps: obs [T, d], action, reward, mask [T].
+
+        Scans of ROLLOUT_CHUNK steps in a while_loop that stops after the chunk in which the episode
+        ends (under vmap: the group's longest one). Step t uses the t-th of max_steps keys split up
+        front, so the bits do not depend on where the loop stops; unvisited padding stays zero
+        (action 0), which the update ignores. Chunks, not single steps: under vmap a while_loop
+        selects its whole carry, the buffers included, every iteration.
+        """
         env, params = self.env, self.env_params
         k_reset, k_steps = jax.random.split(key)
         obs, state = env.reset(k_reset, params)
+        T, C = self.max_steps, ROLLOUT_CHUNK
+        n = -(-T // C)
+        keys = jax.random.split(k_steps, T)
+        keys = jnp.concatenate([keys, jnp.repeat(keys[-1:], n * C - T, axis=0)])  # never used: done by T
 
         def step(c, k):
             obs, state, alive = c
@@ -70,8 +85,16 @@ class ReinforceTrainer(base.Trainer):
             nxt = (keep(next_obs, obs), jax.tree.map(keep, next_state, state), jnp.logical_and(alive, ~done))
             return nxt, out
 
-        _, traj = lax.scan(step, (obs, state, jnp.array(True)), jax.random.split(k_steps, self.max_steps))
-        return traj
+        def chunk(c):
+            i, inner, bufs = c
+            inner, out = lax.scan(step, inner, lax.dynamic_slice_in_dim(keys, i * C, C))
+            return i + 1, inner, tuple(lax.dynamic_update_slice_in_dim(b, o, i * C, 0) for b, o in zip(bufs, out))
+
+        bufs = (jnp.zeros((n * C, *obs.shape), jnp.float32), jnp.zeros((n * C,), jnp.int32),
+                jnp.zeros((n * C,), jnp.float32), jnp.zeros((n * C,), jnp.bool_))
+        init = (jnp.zeros((), jnp.int32), (obs, state, jnp.array(True)), bufs)
+        bufs = lax.while_loop(lambda c: c[1][2] & (c[0] < n), chunk, init)[2]
+        return tuple(b[:T] for b in bufs)
 
     def episode_losses(self, policy, value, obs, action, reward, mask, hp=None):
         """(policy_loss, value_loss, v) of one padded episode."""
