@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 EXPERIMENTS = Path(__file__).parent.parent / "experiments"
 
 # A tiny DQN (small nets and memory) and REINFORCE: a few episodes are enough to exercise everything.
@@ -24,3 +26,20 @@ def gymlab_proc(args, mode="", env_extra=None):
 def sets(items):
     """--set options of `items`."""
     return [a for item in items for a in ("--set", item)]
+
+
+def run_cli(args, capsys):
+    """(exit status, stderr) of `gymlab args` in this process."""
+    from gymlab import cli
+
+    with pytest.raises(SystemExit) as exit_info:
+        cli.main(args)
+    return exit_info.value.code, capsys.readouterr().err
+
+
+def assert_refused(args, says, capsys, out):
+    """`gymlab args --out out` is refused: exit 2, one `error:` line containing `says`, no folder made."""
+    code, err = run_cli([*args, "--out", str(out)], capsys)
+    assert code == 2, err
+    assert err.startswith("error: ") and err.count("\n") == 1 and says in err, err
+    assert not out.exists()

@@ -3,16 +3,9 @@
 from __future__ import annotations
 
 import pytest
-
-from gymlab import cli
+from sweep_helpers import assert_refused, run_cli
 
 BASE = ["sweep", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "2", "--quiet"]
-
-
-def run_cli(args, capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        cli.main(args)
-    return exit_info.value.code, capsys.readouterr().err
 
 
 @pytest.mark.parametrize("args, says", [
@@ -37,11 +30,7 @@ def run_cli(args, capsys):
     (["--grid", "lr=1e-3", "--preset", "nope"], "no preset 'nope'"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, says, capsys, tmp_path):
-    out = tmp_path / "sweep"
-    code, err = run_cli([*BASE, *args, "--out", str(out)], capsys)
-    assert code == 2, err
-    assert err.startswith("error: ") and err.count("\n") == 1 and says in err, err
-    assert not out.exists()
+    assert_refused([*BASE, *args], says, capsys, tmp_path / "sweep")
 
 
 def test_spec_file_problems_are_refused(capsys, tmp_path):

@@ -21,7 +21,8 @@ def register(app: typer.Typer) -> None:
         env: Annotated[str, typer.Argument(help="Environment id, as for `gymlab train`.", show_default=False)],
         grid: Annotated[Many, typer.Option("--grid", metavar="KEY=V1,V2,...",
                                            help="Values of one key (repeatable: the Cartesian product); "
-                                                "tuple values join items with x, e.g. hidden=64x64,128x128.")] = None,
+                                                "tuple values join items with x, e.g. hidden=64x64,128x128; "
+                                                "keys joined by commas are tied: lr_policy,lr_value=1e-3,2e-3.")] = None,
         random: Annotated[int, typer.Option("--random", metavar="N", min=0,
                                             help="N seeded random draws from --space.")] = 0,
         space: Annotated[Many, typer.Option("--space", metavar="KEY=DIST",

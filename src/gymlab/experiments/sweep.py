@@ -3,6 +3,7 @@
     from gymlab.experiments.sweep import run_sweep
     made = run_sweep("dqn", "CartPole-v0", "sweeps/lr", grid={"lr": [1e-4, 5e-4, 1e-3]}, runs=20,
                      episodes=500, confirm=2)
+    run_sweep("reinforce", "Acrobot-v1", "sweeps/alpha", grid={"lr_policy,lr_value": [5e-4, 8e-4]})  # tied keys
     made["ranking"]        # what DIR/ranking.json holds; DIR/sweep.parquet one row per (cell, run)
 
 Cells that differ only in numeric (float) hyperparameters share one compiled program: their values
@@ -47,7 +48,8 @@ def run_sweep(algo: str, env: str, out: str | Path, *, grid: dict[str, list[Any]
     sets += [(k, v) for k, v in (("runs", runs), ("episodes", episodes), ("seed", seed)) if v is not None]
     request = spec_mod.SweepRequest(
         algo=algo, env=env, preset=preset, config_file=None if config_file is None else str(config_file),
-        overrides=sets, grid={k: list(v) for k, v in (grid or {}).items()}, random=random, space=dict(space or {}),
+        overrides=sets, grid={k if isinstance(k, str) else ",".join(k): list(v) for k, v in (grid or {}).items()},
+        random=random, space=dict(space or {}),
         confirm=confirm, yes=yes)
     if spec_file is not None:
         request = spec_mod.load_spec_file(spec_file, request)

@@ -47,12 +47,13 @@ class SweepRequest:
 
 
 def parse_grid(items: list[str]) -> dict[str, list[str]]:
-    """`["lr=1e-4,5e-4", "hidden=64x64,128"]` as {key: [values]}; a tuple value joins its items with x."""
+    """`["lr=1e-4,5e-4", "hidden=64x64,128"]` as {key: [values]}; a tuple value joins its items with x.
+    Keys joined by commas ("lr_policy,lr_value=5e-4,1e-3") are tied: they take the same value per cell."""
     grid: dict[str, list[str]] = {}
     for item in items:
         key, sep, values = item.partition("=")
-        key = key.strip()
-        if not sep or not key:
+        key = ",".join(k.strip() for k in key.split(","))
+        if not sep or not key.strip(","):
             raise ValueError(f"--grid expects KEY=V1,V2,..., got {item!r}")
         if key in grid:
             raise ValueError(f"--grid names {key!r} twice")
@@ -105,14 +106,13 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
     hints = typing.get_type_hints(backend.get_algo(req.algo).Config)
     if req.grid and (req.random or req.space):
         raise ExperimentError("give either --grid or --random with --space, not both")
+    ties: list[list[str]] = []
     if req.grid:
-        mode, choices = "grid", {_agent_key(k, hints): v for k, v in req.grid.items()}
-        for key, values in choices.items():
-            if not values:
-                raise ExperimentError(f"--grid {key}= lists no values")
-        choices = {k: _distinct(k, [_coerce(k, v, hints) for v in vs]) for k, vs in choices.items()}
-        keys = list(choices)
-        combos = [dict(zip(keys, c)) for c in itertools.product(*choices.values())]
+        mode, groups = "grid", _grid_groups(req.grid, hints)
+        keys = [k for group in groups for k in group[0]]
+        ties = [list(names) for names, _ in groups if len(names) > 1]
+        combos = [{k: v for names, value in zip(groups, c) for k, v in zip(names[0], value)}
+                  for c in itertools.product(*(values for _, values in groups))]
     elif req.random or req.space:
         mode = "random"
         if req.random < 1 or not req.space:
@@ -130,12 +130,35 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
         raise ExperimentError(f"{len(combos)} cells is more than {MAX_CELLS}; pass --yes to run them all")
     if req.confirm < 0 or req.confirm > len(combos):
         raise ExperimentError(f"--confirm must be between 0 and the number of cells ({len(combos)}), got {req.confirm}")
-    cells = [{"name": cell_name(values), "values": _plain(values)} for values in combos]
+    cells = [{"name": cell_name(values, ties), "values": _plain(values)} for values in combos]
     for cell in cells:  # every cell resolved (and so validated) now, before anything runs
         cell_config(base, cell["values"])
     return {"algo": req.algo, "env": req.env, "preset": base["preset"], "runs": base["runs"],
             "episodes": base["episodes"], "seed": base["seed"], "chunk_episodes": base["chunk_episodes"],
-            "mode": mode, "keys": keys, "cells": cells, "base": base["agent"], "confirm": req.confirm}
+            "mode": mode, "keys": keys, "cells": cells, "base": base["agent"], "confirm": req.confirm,
+            **({"ties": ties} if ties else {})}
+
+
+def _grid_groups(grid: dict[str, list[Any]], hints: dict[str, Any]) -> list[tuple[list[str], list[tuple]]]:
+    """The grid as (tied keys, [per-cell value of each key]) groups; a plain key is a group of one."""
+    groups, seen = [], set()
+    for joined, values in grid.items():
+        names = [_agent_key(k.strip(), hints) for k in str(joined).split(",")] if all(
+            k.strip() for k in str(joined).split(",")) else None
+        if names is None:
+            raise ExperimentError(f"--grid {joined}=: a tie names keys joined by single commas, e.g. lr_policy,lr_value")
+        again = sorted(set(names) & seen) or sorted({k for k in names if names.count(k) > 1})
+        if again:
+            raise ExperimentError(f"--grid names {again[0]!r} twice")
+        seen.update(names)
+        if not values:
+            raise ExperimentError(f"--grid {joined}= lists no values")
+        if len({hints[k] for k in names}) > 1:
+            raise ExperimentError(f"--grid {joined}: tied keys must have one type, got "
+                                  f"{', '.join(f'{k} ({_type_name(hints[k])})' for k in names)}")
+        per_key = [_distinct(k, [_coerce(k, v, hints) for v in values]) for k in names]
+        groups.append((names, list(zip(*per_key))))
+    return groups
 
 
 def cell_config(base: dict[str, Any], values: dict[str, Any], seed: int | None = None) -> dict[str, Any]:
@@ -163,9 +186,12 @@ def group_cells(spec: dict[str, Any], configs: list[dict[str, Any]]) -> list[lis
     return list(groups.values())
 
 
-def cell_name(values: dict[str, Any]) -> str:
-    """A filesystem-safe name from the values, e.g. "lr=0.0005,gamma=0.99"."""
-    return ",".join(f"{k}={_fmt(v)}" for k, v in values.items())
+def cell_name(values: dict[str, Any], ties: list[list[str]] = ()) -> str:
+    """A filesystem-safe name from the values, e.g. "lr=0.0005,gamma=0.99"; tied keys share their value:
+    "lr_policy=lr_value=0.0005"."""
+    tied = {names[0]: names for names in ties}
+    followers = {k for names in ties for k in names[1:]}
+    return ",".join("=".join(tied.get(k, [k])) + f"={_fmt(v)}" for k, v in values.items() if k not in followers)
 
 
 def _fmt(v: Any) -> str:

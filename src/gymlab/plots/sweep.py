@@ -101,7 +101,7 @@ def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> 
     scores, chosen = scored.scores, scored.chosen
     cells = sweep.cells
     positions, log, numeric = _axis(key, [v[key] for v in cells.values()])
-    others = [k for k in sweep.keys if k != key]
+    others = [k for k in sweep.axes if k != key]
     groups: dict[str, list[str]] = {}
     for name, values in cells.items():
         groups.setdefault(", ".join(f"{k}={value_label(values[k])}" for k in others), []).append(name)
@@ -135,9 +135,9 @@ def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> 
     names_at = {x: lab for lab, x in positions.items()}
     ax.set_xticks(ticks, labels=[names_at[t] for t in ticks], rotation=30 if len(ticks) > 6 else 0)
     runs = int(scores["runs"].max()) if len(scores) else 0
-    ax.set(xlabel=key + (" (log scale)" if log else ""), ylabel="converged episode length (steps)",
+    ax.set(xlabel=sweep.axis_label(key) + (" (log scale)" if log else ""), ylabel="converged episode length (steps)",
            ylim=(0, spec.max_episode_steps * 1.05))
-    ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: sensitivity to {key}\n"
+    ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: sensitivity to {sweep.axis_label(key)}\n"
                  f"IQM over a cell's finite runs ({runs} runs per cell) of the last-100-episode mean, bootstrap 95% CI", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, fontsize=7, loc="upper left",
@@ -155,11 +155,11 @@ def _grid_axis(sweep: Sweep, key: str) -> list[str]:
 
 def heatmap_figure(sweep: Sweep, scored: Scored | None = None) -> Figure:
     """IQM of converged length per cell of a two-key grid, annotated (IQM and CI), chosen/preset outlined."""
-    if len(sweep.keys) != 2:
-        raise ValueError(f"a heatmap needs a grid over two keys, not {len(sweep.keys)}")
+    if len(sweep.axes) != 2:
+        raise ValueError(f"a heatmap needs a grid over two keys, not {len(sweep.axes)}")
     scored = score_sweep(sweep) if scored is None else scored
     scores, chosen = scored.scores, scored.chosen
-    key_y, key_x = sweep.keys
+    key_y, key_x = sweep.axes
     ys, xs = _grid_axis(sweep, key_y), _grid_axis(sweep, key_x)
     where = {name: (ys.index(value_label(v[key_y])), xs.index(value_label(v[key_x]))) for name, v in sweep.cells.items()}
     iqm = np.full((len(ys), len(xs)), np.nan)
@@ -224,9 +224,9 @@ def draw_sweep(sweep: Sweep, out_dir: str | PathLike, band: str = "std", top: in
     scored = score_sweep(sweep) if scored is None else scored
     out, stem = Path(out_dir), _slug(f"sweep_{sweep.path.name}")
     figures = [(f"Sensitivity to {key}", sensitivity_figure(sweep, key, scored), f"{stem}_sensitivity_{_slug(key)}")
-               for key in sweep.keys]
-    if len(sweep.keys) == 2 and sweep.spec.get("mode", "grid") == "grid":
-        figures.append((f"IQM over the {' x '.join(sweep.keys)} grid", heatmap_figure(sweep, scored),
+               for key in sweep.axes]
+    if len(sweep.axes) == 2 and sweep.spec.get("mode", "grid") == "grid":
+        figures.append((f"IQM over the {' x '.join(sweep.axes)} grid", heatmap_figure(sweep, scored),
                         f"{stem}_heatmap"))
     figures.append(("Learning curves of the top cells", top_curves_figure(sweep, scored, top, band),
                     f"{stem}_curves_top"))

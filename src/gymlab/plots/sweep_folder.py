@@ -58,6 +58,17 @@ class Sweep:
         return [str(k) for k in self.spec["keys"]]
 
     @property
+    def axes(self) -> list[str]:
+        """The swept keys that vary independently: of tied keys (spec "ties"), the first only."""
+        followers = {str(k) for names in self.spec.get("ties") or [] for k in names[1:]}
+        return [k for k in self.keys if k not in followers]
+
+    def axis_label(self, key: str) -> str:
+        """"lr_policy = lr_value" for the first of tied keys, else the key."""
+        tie = next((names for names in self.spec.get("ties") or [] if str(names[0]) == key), [key])
+        return " = ".join(map(str, tie))
+
+    @property
     def cells(self) -> dict[str, dict[str, Any]]:
         """{cell name: {key: value}} in the spec's order."""
         return {str(c["name"]): dict(c["values"]) for c in self.spec["cells"]}
