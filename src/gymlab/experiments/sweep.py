@@ -31,6 +31,7 @@ from gymlab.experiments import config as config_mod
 from gymlab.experiments import sweep_score
 from gymlab.experiments import sweep_spec as spec_mod
 from gymlab.experiments.errors import ExperimentError
+from gymlab.experiments.progress import Say
 
 SPEC_FILE = "sweep.yaml"
 PHASE_DIRS = {"search": "cells", "confirm": "confirm"}
@@ -109,7 +110,7 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
     for g, members in enumerate(groups):
         outs = [folders[i] for i in members]
         if not all(runner.folder_status(o) == "complete" for o in outs):
-            runner._Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
+            Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
                                f"one program (compile group {g + 1} of {len(groups)})")
             _train_group(out / "groups" / f"{phase}-g{g}", [configs[i] for i in members], outs, progress, quiet)
         done += len(members)
