@@ -1,13 +1,19 @@
 """`gymlab reproduce` end to end at a tiny scale, then `plot` and `report` on the folders it saved."""
 
 import json
+import sys
+from pathlib import Path
 
 import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.workflows.reproduce import ABLATION_PLAN, STUDY_PLAN
+from gymlab.experiments import claims
+from gymlab.workflows.reproduce import ABLATION_PLAN, SEARCH_PLAN, STUDY_PLAN
+
+sys.path.insert(0, str(Path(__file__).parent / "experiments"))
+from exp_helpers import assert_events_match_records, assert_same_results  # noqa: E402
 
 STUDY_NUMBERS = ("197.564", "93.395", "198.7285", "95.1725")
 
@@ -52,6 +58,40 @@ def test_figures_and_both_reports(reproduced):
     assert len(summary["experiments"]) == 4
 
 
+def test_the_study_searches_are_sweep_folders_whose_study_cell_is_the_study_experiment(reproduced):
+    for algo, env, _, rates in SEARCH_PLAN:
+        folder = reproduced / "searches" / f"{algo}-{env}-alpha"
+        rows = pd.read_parquet(folder / "sweep.parquet")
+        assert len(rows) == len(rates) * 2 and (rows["lr_policy"] == rows["lr_value"]).all()
+        assert sorted(rows["lr_policy"].unique()) == sorted(rates)
+        for rate in rates:
+            cell = folder / "cells" / f"lr_policy=lr_value={rate:g}"
+            assert (pd.read_parquet(cell / "records.parquet").groupby("run")["episode"].count() == 4).all()
+        study_rate = 8e-4 if env == "Acrobot-v1" else 1e-3  # the study's value: same config and run keys
+        assert_same_results(folder / "cells" / f"lr_policy=lr_value={study_rate:g}", reproduced / f"{algo}-{env}")
+
+
+def test_the_report_tests_the_study_reasons_and_the_budget(reproduced):
+    md = (reproduced / "report.md").read_text()
+    assert "## Budget sensitivity" in md and "## Sweep: REINFORCE on Acrobot-v1" in md
+    assert "## The study's step-size searches: its stated reasons tested" in md
+    summary = json.loads((reproduced / "summary.json").read_text())
+    assert {(b["algo"], b["env"]) for b in summary["budget"]} == {(p.algo, p.env) for p in STUDY_PLAN}
+    assert all(b["curve"]["budget"][-1] == 4 for b in summary["budget"])
+    reasons = summary["study_reasons"]
+    assert [(r["env"], r["value"], r["reference"]) for r in reasons] == [
+        (c.env, c.value, c.reference) for c in claims.CLAIMS]
+    for r in reasons:
+        assert r["verdict"] in ("supported", "not supported") and r["verdict"] in md
+        assert all(0 <= t["p"] <= 1 for t in r["tests"].values())
+    figures = reproduced / "figures"
+    assert all((figures / f"budget_{p.algo}_{p.env}.png").is_file() for p in STUDY_PLAN)
+    # the tied rates are one axis: one sensitivity figure, no heatmap of a diagonal
+    assert [f.name for f in figures.glob("sweep_reinforce-Acrobot-v1-alpha_*.png")] and not list(
+        figures.glob("sweep_*heatmap*")) and not list(figures.glob("sweep_*sensitivity_lr_value*"))
+    assert (figures / "sweep_reinforce-Acrobot-v1-alpha_sensitivity_lr_policy.png").is_file()
+
+
 def test_rerun_is_a_no_op_that_keeps_the_results(reproduced):
     records = reproduced / STUDY_PLAN[0].folder / "records.parquet"
     before = records.read_bytes()
@@ -79,17 +119,23 @@ def test_plot_and_report_on_saved_folders(reproduced, tmp_path):
 
 
 def test_the_python_api_returns_every_experiment_and_writes_tensorboard(reproduced, tmp_path):
-    import sys
-    from pathlib import Path
-
     import gymlab
-
-    sys.path.insert(0, str(Path(__file__).parent / "experiments"))
-    from exp_helpers import assert_events_match_records
 
     made = gymlab.reproduce(reproduced, runs=2, ablation_runs=1, episodes=4, quiet=True, tensorboard=tmp_path / "tb")
     expected = [p.folder for p in STUDY_PLAN] + [f"ablations/{p.folder}" for p in ABLATION_PLAN]
     assert list(made.results) == expected and made.report_md == reproduced / "report.md"
+    assert made.searches == tuple(reproduced / "searches" / f"{a}-{e}-alpha" for a, e, _, _ in SEARCH_PLAN)
     for folder, res in made.results.items():
         assert isinstance(res, gymlab.Results) and res.path == reproduced / folder
         assert_events_match_records(tmp_path / "tb" / folder, res.records)
+
+
+def test_no_searches_leaves_them_out_of_the_report(reproduced):
+    sweep_rows = reproduced / "searches" / "reinforce-CartPole-v0-alpha" / "sweep.parquet"
+    before = sweep_rows.read_bytes()
+    result = CliRunner().invoke(app, ["reproduce", "--out", str(reproduced), "--runs", "2", "--ablation-runs", "1",
+                                      "--episodes", "4", "--no-searches", "--quiet"])
+    assert result.exit_code == 0, result.output
+    md = (reproduced / "report.md").read_text()
+    assert "## Sweep:" not in md and "stated reasons tested" not in md and "## Budget sensitivity" in md
+    assert sweep_rows.read_bytes() == before

@@ -22,6 +22,8 @@ def reproduce(
     num_cpus_per_unit: CpusPerUnit = 1,
     tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write TensorBoard events, "
                                                      "DIR/<experiment folder>/run_NNN (extra: gymlab[tensorboard]).")] = None,
+    searches: Annotated[bool, typer.Option("--searches/--no-searches", help="Also the study's step-size "
+                                           "searches (REINFORCE, tied rates; RUNS runs per cell).")] = True,
     quiet: Quiet = False,
 ) -> None:
     """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
@@ -30,7 +32,8 @@ def reproduce(
 
     with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
         made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
-                                ablations=ablation_runs > 0, quiet=quiet, tensorboard=tensorboard, backend=where)
+                                ablations=ablation_runs > 0, quiet=quiet, tensorboard=tensorboard, backend=where,
+                                searches=searches)
     typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
 
 

@@ -4,6 +4,7 @@ Layout of the output folder::
 
     OUT/reinforce-CartPole-v0/ ...          the four study experiments (results folders)
     OUT/ablations/<algo>-<env>-<variant>/   the ablation variants, fewer runs each
+    OUT/searches/<algo>-<env>-alpha/        the study's step-size searches (sweep folders, tied rates)
     OUT/figures/                            the study's figures, comparisons, the ablation figures
     OUT/report.md, OUT/report.html, OUT/summary.json   gymlab's numbers beside the study's
 
@@ -19,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from gymlab.experiments import config as config_mod
+from gymlab.experiments import sweep as sweep_mod
+from gymlab.experiments import sweep_spec
 from gymlab.experiments.runner import run_experiment
 from gymlab.report.build import write_report
 
@@ -77,6 +80,28 @@ ABLATION_PLAN: tuple[Planned, ...] = (
 )
 
 
+# The study's searches over the REINFORCE step size (alpha_theta = alpha_w, so the two rates are tied),
+# each with its study experiment's budget and seed: the study's value is a cell equal to the study
+# experiment bit for bit (same config, same run keys). Section 4.1 names no higher rate; 2e-3 and 5e-3
+# are gymlab's. experiments.claims tests the reasons the study gives.
+TIED_RATES = "lr_policy,lr_value"
+SEARCH_PLAN: tuple[tuple[str, str, int, tuple[float, ...]], ...] = (
+    ("reinforce", "Acrobot-v1", 2000, (5e-4, 8e-4, 1e-3)),
+    ("reinforce", "CartPole-v0", 1000, (1e-3, 2e-3, 5e-3)),
+)
+
+
+def plan_searches(runs: int = 20, seed: int = 0, episodes: int | None = None) -> list[tuple[Path, dict]]:
+    """(relative folder, resolved sweep spec) of each of the study's searches, validated up front."""
+    out = []
+    for algo, env, budget, rates in SEARCH_PLAN:
+        request = sweep_spec.SweepRequest(
+            algo, env, preset="study", grid={TIED_RATES: list(rates)},
+            overrides=[("runs", runs), ("seed", seed), ("episodes", min(budget, episodes) if episodes else budget)])
+        out.append((Path("searches") / f"{algo}-{env}-alpha", sweep_spec.resolve_spec(request)))
+    return out
+
+
 def _resolve(p: Planned, runs: int, seed: int, episodes: int | None) -> dict:
     overrides = [*p.overrides, ("runs", str(runs)), ("seed", str(seed)),
                  ("episodes", str(min(p.episodes, episodes) if episodes else p.episodes))]
@@ -97,16 +122,19 @@ def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | 
 
 def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
               episodes: int | None = None, ablations: bool = True, quiet: bool = False,
-              tensorboard: str | Path | None = None, backend: Any = None) -> dict:
+              tensorboard: str | Path | None = None, backend: Any = None, searches: bool = True) -> dict:
     """Run (or resume) every planned experiment under `out`, then draw the figures and write the report.
 
     `backend` trains each experiment's runs (default: this process; see experiments.units.open_backend).
+    `searches`: also the study's step-size searches (`SEARCH_PLAN`, `runs` runs per cell, in this process),
+    each reason the study gives tested on them in the report. The report has a budget-sensitivity section.
 
     With `tensorboard`, experiment OUT/<folder> writes its events to TENSORBOARD/<folder>. Returns
     {"report_md", "report_html", "figures": paths, "folders": every experiment's folder}.
     """
     out = Path(out)
     items = plan(runs, ablation_runs, seed, episodes, ablations)
+    sweeps = plan_searches(runs, seed, episodes) if searches else []
     for i, (folder, exp_config, _) in enumerate(items, 1):
         if not quiet:
             print(f"[{i}/{len(items)}] {exp_config['algo']} on {exp_config['env']} "
@@ -114,8 +142,15 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
                   flush=True)
         run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet, backend=backend,
                        tensorboard=Path(tensorboard) / folder if tensorboard is not None else None)
+    for i, (folder, spec) in enumerate(sweeps, 1):
+        if not quiet:
+            print(f"[search {i}/{len(sweeps)}] {spec['algo']} on {spec['env']} ({folder}): {len(spec['cells'])} "
+                  f"cells x {spec['runs']} runs x {spec['episodes']} episodes", flush=True)
+        sweep_mod.execute(spec, out / folder, progress=not quiet, quiet=quiet)
     study_dirs = [out / f for f, _, label in items if label is None]
     ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
     command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None
-    md, html = write_report(study_dirs, out, ablation_dirs=ablation_dirs, command=command)
-    return {"report_md": md, "report_html": html, "figures": out / "figures", "folders": [out / f for f, _, _ in items]}
+    md, html = write_report([*study_dirs, *(out / f for f, _ in sweeps)], out, ablation_dirs=ablation_dirs,
+                            command=command, budget=True)
+    return {"report_md": md, "report_html": html, "figures": out / "figures", "folders": [out / f for f, _, _ in items],
+            "searches": [out / f for f, _ in sweeps]}
