@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import yaml
 from typer.testing import CliRunner
 
 from gymlab.cli import app
@@ -67,6 +68,8 @@ def test_the_study_searches_are_sweep_folders_whose_study_cell_is_the_study_expe
         for rate in rates:
             cell = folder / "cells" / f"lr_policy=lr_value={rate:g}"
             assert (pd.read_parquet(cell / "records.parquet").groupby("run")["episode"].count() == 4).all()
+            agent = yaml.safe_load((cell / "config.yaml").read_text())["agent"]
+            assert agent["lr_policy"] == agent["lr_value"] == pytest.approx(rate)
         study_rate = 8e-4 if env == "Acrobot-v1" else 1e-3  # the study's value: same config and run keys
         assert_same_results(folder / "cells" / f"lr_policy=lr_value={study_rate:g}", reproduced / f"{algo}-{env}")
 
