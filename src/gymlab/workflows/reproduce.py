@@ -85,9 +85,10 @@ ABLATION_PLAN: tuple[Planned, ...] = (
 # experiment bit for bit (same config, same run keys). Section 4.1 names no higher rate; 2e-3 and 5e-3
 # are gymlab's. experiments.claims tests the reasons the study gives.
 TIED_RATES = "lr_policy,lr_value"
+_BUDGET = {(p.algo, p.env): p.episodes for p in STUDY_PLAN}
 SEARCH_PLAN: tuple[tuple[str, str, int, tuple[float, ...]], ...] = (
-    ("reinforce", "Acrobot-v1", 2000, (5e-4, 8e-4, 1e-3)),
-    ("reinforce", "CartPole-v0", 1000, (1e-3, 2e-3, 5e-3)),
+    ("reinforce", "Acrobot-v1", _BUDGET["reinforce", "Acrobot-v1"], (5e-4, 8e-4, 1e-3)),
+    ("reinforce", "CartPole-v0", _BUDGET["reinforce", "CartPole-v0"], (1e-3, 2e-3, 5e-3)),
 )
 
 
@@ -130,7 +131,8 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
     each reason the study gives tested on them in the report. The report has a budget-sensitivity section.
 
     With `tensorboard`, experiment OUT/<folder> writes its events to TENSORBOARD/<folder>. Returns
-    {"report_md", "report_html", "figures": paths, "folders": every experiment's folder}.
+    {"report_md", "report_html", "figures": paths, "folders": every experiment's folder, "searches": the
+    search sweep folders}.
     """
     out = Path(out)
     items = plan(runs, ablation_runs, seed, episodes, ablations)
