@@ -3,6 +3,7 @@
     from gymlab.experiments.sweep import run_sweep
     made = run_sweep("dqn", "CartPole-v0", "sweeps/lr", grid={"lr": [1e-4, 5e-4, 1e-3]}, runs=20,
                      episodes=500, confirm=2)
+    run_sweep("reinforce", "Acrobot-v1", "sweeps/alpha", grid={"lr_policy,lr_value": [5e-4, 8e-4]})  # tied keys
     made["ranking"]        # what DIR/ranking.json holds; DIR/sweep.parquet one row per (cell, run)
 
 Cells that differ only in numeric (float) hyperparameters share one compiled program: their values
@@ -30,6 +31,7 @@ from gymlab.experiments import config as config_mod
 from gymlab.experiments import sweep_score
 from gymlab.experiments import sweep_spec as spec_mod
 from gymlab.experiments.errors import ExperimentError
+from gymlab.experiments.progress import Say
 
 SPEC_FILE = "sweep.yaml"
 PHASE_DIRS = {"search": "cells", "confirm": "confirm"}
@@ -47,7 +49,8 @@ def run_sweep(algo: str, env: str, out: str | Path, *, grid: dict[str, list[Any]
     sets += [(k, v) for k, v in (("runs", runs), ("episodes", episodes), ("seed", seed)) if v is not None]
     request = spec_mod.SweepRequest(
         algo=algo, env=env, preset=preset, config_file=None if config_file is None else str(config_file),
-        overrides=sets, grid={k: list(v) for k, v in (grid or {}).items()}, random=random, space=dict(space or {}),
+        overrides=sets, grid={k if isinstance(k, str) else ",".join(k): list(v) for k, v in (grid or {}).items()},
+        random=random, space=dict(space or {}),
         confirm=confirm, yes=yes)
     if spec_file is not None:
         request = spec_mod.load_spec_file(spec_file, request)
@@ -107,7 +110,7 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
     for g, members in enumerate(groups):
         outs = [folders[i] for i in members]
         if not all(runner.folder_status(o) == "complete" for o in outs):
-            runner._Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
+            Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
                                f"one program (compile group {g + 1} of {len(groups)})")
             _train_group(out / "groups" / f"{phase}-g{g}", [configs[i] for i in members], outs, progress, quiet)
         done += len(members)
