@@ -48,13 +48,13 @@ class ScanReinforceTrainer(reinforce.ReinforceTrainer):
         _, traj = lax.scan(step, (obs, state, jnp.array(True)), jax.random.split(k_steps, self.max_steps))
         return traj
 
-    def episode_losses(self, policy, value, obs, action, reward, mask):
-        c = self.config
-        returns = scan_returns(reward, mask, c.gamma)
+    def episode_losses(self, policy, value, obs, action, reward, mask, hp=None):
+        c, gamma = self.config, self._hp(hp)["gamma"]
+        returns = scan_returns(reward, mask, gamma)
         log_pi = jax.nn.log_softmax(networks.mlp_apply(policy, obs))
         log_prob = jnp.take_along_axis(log_pi, action[:, None], axis=1)[:, 0]
         v = networks.mlp_apply(value, obs)[:, 0]
-        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, c.gamma, c.discount_policy_gradient)
+        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, gamma, c.discount_policy_gradient)
         return pl, vl, v
 
 
