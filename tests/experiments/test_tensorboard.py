@@ -103,3 +103,20 @@ def test_without_the_tensorboard_extra_it_is_a_one_line_error(fake, tmp_path, mo
     with pytest.raises(GymlabError, match=r"needs the tensorboard extra: pip install 'gymlab\[tensorboard\]'"):
         run(config(), tmp_path / "exp", tensorboard=tmp_path / "tb")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_later_session_file_sorts_after_the_earlier_one(fake, tmp_path, monkeypatch):
+    """TensorBoard reads a run's files in name order; names hold the second, pid and an unpadded
+    counter, so without care a second session within the same second could sort first (counter 9, 10)."""
+    from tensorboard.summary.writer import event_file_writer
+
+    monkeypatch.setattr(event_file_writer, "_global_uid", event_file_writer.AtomicCounter(9))
+    tb = tmp_path / "tb"
+    fake.before_chunk = lambda chunk: (_ for _ in ()).throw(KeyboardInterrupt) if chunk == 2 else None
+    with pytest.raises(TrainingInterrupted):
+        run(config(), tmp_path / "exp", tensorboard=tb)
+    fake.before_chunk = None
+    run(config(), tmp_path / "exp", tensorboard=tb)
+    files = sorted(run_dir(tb, 0).glob("*tfevents*"))  # name order, as TensorBoard reads them
+    assert len(files) == 2 and files[0].stat().st_mtime_ns <= files[1].stat().st_mtime_ns
+    assert_events_match_records(tb, results.load(tmp_path / "exp").records)

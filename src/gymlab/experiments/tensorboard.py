@@ -62,6 +62,19 @@ def written_steps(folder: Path) -> dict[str, int]:
     return last
 
 
+def _wait_past_newest_file(folder: Path) -> None:
+    """Return once this second is later than the second in every event file name in `folder`.
+
+    TensorBoard reads a run's files in name order, and a name is the second it was made, then pid and a
+    counter that is not zero-padded: a second session's file made within the same second can sort first,
+    and its reader then drops the earlier session's events as out of order.
+    """
+    seconds = [int(p.name.split(".")[3]) for p in folder.glob("events.out.tfevents.*")
+               if p.name.split(".")[3].isdigit()]
+    while seconds and int(time.time()) <= max(seconds):
+        time.sleep(0.05)
+
+
 class TensorBoardLog:
     """Event writers for the runs of one experiment under `root`; `write` appends what is not there yet."""
 
@@ -99,6 +112,7 @@ class TensorBoardLog:
         if run not in self._writers:
             folder = run_dir(self.root, run)
             folder.mkdir(parents=True, exist_ok=True)
+            _wait_past_newest_file(folder)
             self._writers[run] = self._writer_cls(str(folder), max_queue_size=1000, filename_suffix=".gymlab")
         summary = self._summary_pb2.Summary(
             value=[self._summary_pb2.Summary.Value(tag=f"{axis}/{m}", simple_value=float(v)) for m, v in values])
