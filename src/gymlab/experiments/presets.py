@@ -90,7 +90,9 @@ _tuned(
     f"`{LEARN} dqn CartPole-v0 tuned --runs 16 --episodes 500` (seed 0): all 16 runs reach a 100-episode "
     "mean >= 195 (first at episodes 227-451); last-100 mean 175.7, 12/16 runs >= 195, 2 runs collapse late "
     "(32.9, 9.6): DQN on CartPole stays fragile. Re-measured after the key-split change (30b815d) as the "
-    "`tuned` variant of `gymlab reproduce` (5 runs x 500 episodes): 5/5 runs solve, last-100 mean 187.8 +- 27.2",
+    "`tuned` variant of `gymlab reproduce` (5 runs x 500 episodes): 5/5 runs solve, last-100 mean 187.8 +- 27.2. "
+    "Re-measured with the PyTorch-equal AdamW/AMSGrad and sampling without replacement (issue 9), the same "
+    "reproduce variant: 4/5 runs solve, last-100 mean 166.6 +- 73.6, 95% CI [67.95, 200]",
     {
         "gamma": (0.99, "PERF-NOTES: gamma 0.99 instead of 1 bounds Q (<= 100) instead of letting it grow"),
         "lr": (1e-3, "PERF-NOTES: lr 5e-4 to 1e-3 learns within a few hundred episodes"),
