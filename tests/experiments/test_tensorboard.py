@@ -37,13 +37,18 @@ def test_training_writes_every_run_after_every_chunk(fake, tmp_path):
     assert_events_match_records(tb, results.load(out).records)
 
 
-def test_resume_and_continuation_add_each_episode_once(fake, tmp_path):
-    tb = tmp_path / "tb"
+def interrupt_then_resume(fake, out, first_tb, second_tb):
+    """A session interrupted before its third chunk (events to `first_tb`), then one that finishes."""
     fake.before_chunk = lambda chunk: (_ for _ in ()).throw(KeyboardInterrupt) if chunk == 2 else None
     with pytest.raises(TrainingInterrupted):
-        run(config(), tmp_path / "exp", tensorboard=tb)
+        run(config(), out, tensorboard=first_tb)
     fake.before_chunk = None
-    run(config(), tmp_path / "exp", tensorboard=tb)
+    run(config(), out, tensorboard=second_tb)
+
+
+def test_resume_and_continuation_add_each_episode_once(fake, tmp_path):
+    tb = tmp_path / "tb"
+    interrupt_then_resume(fake, tmp_path / "exp", tb, tb)
     assert_events_match_records(tb, results.load(tmp_path / "exp").records)
     run(config(episodes=16), tmp_path / "exp", tensorboard=tb)  # recomputes episode 9, writes 10..15
     assert_events_match_records(tb, results.load(tmp_path / "exp").records)
@@ -53,11 +58,7 @@ def test_resume_and_continuation_add_each_episode_once(fake, tmp_path):
 def test_events_lost_in_a_kill_are_written_on_resume(fake, tmp_path):
     """A session killed after saving a chunk but before its events: the next session writes them."""
     tb = tmp_path / "tb"
-    fake.before_chunk = lambda chunk: (_ for _ in ()).throw(KeyboardInterrupt) if chunk == 2 else None
-    with pytest.raises(TrainingInterrupted):
-        run(config(), tmp_path / "exp", tensorboard=tmp_path / "elsewhere")
-    fake.before_chunk = None
-    run(config(), tmp_path / "exp", tensorboard=tb)  # tb never saw episodes 0..5
+    interrupt_then_resume(fake, tmp_path / "exp", tmp_path / "elsewhere", tb)  # tb never saw episodes 0..5
     assert_events_match_records(tb, results.load(tmp_path / "exp").records)
 
 
@@ -112,11 +113,7 @@ def test_a_later_session_file_sorts_after_the_earlier_one(fake, tmp_path, monkey
 
     monkeypatch.setattr(event_file_writer, "_global_uid", event_file_writer.AtomicCounter(9))
     tb = tmp_path / "tb"
-    fake.before_chunk = lambda chunk: (_ for _ in ()).throw(KeyboardInterrupt) if chunk == 2 else None
-    with pytest.raises(TrainingInterrupted):
-        run(config(), tmp_path / "exp", tensorboard=tb)
-    fake.before_chunk = None
-    run(config(), tmp_path / "exp", tensorboard=tb)
+    interrupt_then_resume(fake, tmp_path / "exp", tb, tb)
     files = sorted(run_dir(tb, 0).glob("*tfevents*"))  # name order, as TensorBoard reads them
     assert len(files) == 2 and files[0].stat().st_mtime_ns <= files[1].stat().st_mtime_ns
     assert_events_match_records(tb, results.load(tmp_path / "exp").records)
