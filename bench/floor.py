@@ -43,12 +43,13 @@ ABLATIONS = {
 }
 
 
-def bare_update(tr: dqn.DQNTrainer, nets: dict, batch_: dict) -> tuple[dict, jax.Array]:
-    """The floor's step: the trainer's own TD loss, optimizer and soft update on `batch_`."""
-    loss, grads = jax.value_and_grad(tr.td_loss)(nets["online"], nets["target"], batch_)
-    updates, opt_state = tr.optimizer.update(grads, nets["opt_state"], nets["online"])
+def bare_update(tr: dqn.DQNTrainer, nets: dict, batch_: dict, hp: dict) -> tuple[dict, jax.Array]:
+    """The floor's step: the trainer's own TD loss, optimizer and soft update on `batch_`, with the
+    numeric hyperparameters `hp` traced as the trainer has them (data, not constants)."""
+    loss, grads = jax.value_and_grad(tr.td_loss)(nets["online"], nets["target"], batch_, hp)
+    updates, opt_state = tr.optimizer_for(hp).update(grads, nets["opt_state"], nets["online"])
     online = jax.tree.map(jnp.add, nets["online"], updates)
-    target = jax.tree.map(lambda t, o: tr.config.tau * o + (1.0 - tr.config.tau) * t, nets["target"], online)
+    target = jax.tree.map(lambda t, o: hp["tau"] * o + (1.0 - hp["tau"]) * t, nets["target"], online)
     return {"online": online, "target": target, "opt_state": opt_state}, loss
 
 
@@ -64,7 +65,7 @@ def ablated_body(tr: dqn.DQNTrainer, drop: set[str]):
             action = jax.random.randint(k_act, (), 0, tr.num_actions)
             q_sa = jnp.zeros((), jnp.float32)
         else:
-            action, q = tr.act(carry["online"], obs, carry["cum_steps"], k_act)
+            action, q = tr.act(carry["online"], obs, carry["cum_steps"], k_act, carry["hp"])
             q_sa = q[action]
         if "env" in drop:
             next_obs, env_state, final = obs, carry["env_state"], obs
@@ -84,7 +85,7 @@ def ablated_body(tr: dqn.DQNTrainer, drop: set[str]):
 
         def learn(nets, k):
             if "gather" in drop:
-                return bare_update(tr, nets, carry["fixed_batch"])
+                return bare_update(tr, nets, carry["fixed_batch"], carry["hp"])
             new, loss = tr.learn(dict(carry, **nets), k)
             return {n: new[n] for n in nets}, loss
 
@@ -115,7 +116,7 @@ def _record(tr, carry, reward, done, q_sa, loss, every_step):
           "loss_count": ep["loss_count"] + 1, "q_sum": ep["q_sum"] + q_sa}
     row = {"length": ep["length"], "return": ep["return"], "cum_steps": carry["cum_steps"],
            "loss": common.safe_mean(ep["loss_sum"], ep["loss_count"]), "value_mean": ep["q_sum"] / ep["length"],
-           "finite": finite, "epsilon": tr.config.epsilon(carry["cum_steps"])}
+           "finite": finite, "epsilon": tr.epsilon(carry["hp"], carry["cum_steps"])}
     ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
     return dict(carry, ep=ep, finite=finite), row
 
@@ -129,7 +130,8 @@ class Bench:
         self.steps, self.runs = steps, runs
         keys = jnp.stack([agents.run_key(0, i) for i in range(runs)])
         carries, _ = bt.run_episodes(bt.init(keys), 15)  # memory past the batch size: updates run
-        sample = jax.vmap(lambda m, k: replay.memory_sample(m, k, tr.config.batch_size))
+        sample = jax.vmap(lambda m, k: replay.memory_sample(m, k, tr.config.batch_size,
+                                                           replacement=tr.config.sample_replacement))
         self.carries = dict(carries, fixed_batch=sample(carries["memory"], jax.random.split(keys[0], runs)))
         self.programs = {"gymlab": None, "floor": self._sharded(self._floor)}
         for name, drop in ABLATIONS.items():
@@ -140,7 +142,7 @@ class Bench:
 
     def _floor(self, carry):
         def step(nets, _):
-            return bare_update(self.trainer, nets, carry["fixed_batch"])[0], None
+            return bare_update(self.trainer, nets, carry["fixed_batch"], carry["hp"])[0], None
 
         nets = {k: carry[k] for k in ("online", "target", "opt_state")}
         return lax.scan(step, nets, None, length=self.steps)[0]
