@@ -186,7 +186,7 @@ def main(argv=None) -> None:
     for env_id in args.envs:
         b = Bench(env_id, args.runs, args.steps)
         if args.only:
-            b.programs = {k: v for k, v in b.programs.items() if k in args.only or k in ("floor", "gymlab")}
+            b.programs = {k: v for k, v in b.programs.items() if k in args.only or k in ("floor", "gymlab", "full")}
         b.warm()
         times = {name: [] for name in b.programs}
         for _ in range(args.reps):  # alternating, so load from other processes hits all alike
