@@ -1,5 +1,6 @@
 """`gymlab reproduce` end to end at a tiny scale, then `plot` and `report` on the folders it saved."""
 
+import importlib.util
 import json
 import sys
 from pathlib import Path
@@ -10,13 +11,28 @@ import yaml
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.experiments import claims
+from gymlab.experiments import _io, claims, validate
 from gymlab.workflows.reproduce import ABLATION_PLAN, SEARCH_PLAN, STUDY_PLAN
 
 sys.path.insert(0, str(Path(__file__).parent / "experiments"))
 from exp_helpers import assert_events_match_records, assert_same_results  # noqa: E402
 
 STUDY_NUMBERS = ("197.564", "93.395", "198.7285", "95.1725")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def two_parity_cases():
+    """The faithfulness record's update parity on one case per algorithm (tests/reference runs them all)."""
+    if importlib.util.find_spec("torch") is None:
+        yield
+        return
+    from gymlab.experiments import parity
+
+    dqn, reinforce = parity.dqn_cases()[:1], parity.reinforce_cases()[:1]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(parity, "dqn_cases", lambda: dqn)
+        mp.setattr(parity, "reinforce_cases", lambda: reinforce)
+        yield
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +111,43 @@ def test_the_report_tests_the_study_reasons_and_the_budget(reproduced):
     assert (figures / "sweep_reinforce-Acrobot-v1-alpha_sensitivity_lr_policy.png").is_file()
 
 
+def test_the_faithfulness_record_and_its_section(reproduced):
+    record = json.loads((reproduced / "faithfulness.json").read_text())
+    assert record["optimizers"]["passed"] and len(record["optimizers"]["options"]) == 20
+    if importlib.util.find_spec("torch") is not None:
+        assert record["parity"]["status"] == "measured" and {c["algo"] for c in record["parity"]["cases"]} == {
+            "dqn", "reinforce"} and record["parity"]["passed"]
+    else:
+        assert record["parity"]["status"] == "skipped"
+    md = (reproduced / "report.md").read_text()
+    section = md[md.index("## Faithfulness"):md.index("## Figures")]
+    assert "every option within 1e-06" in section and "No validation results in the record" in section
+    assert json.loads((reproduced / "summary.json").read_text())["faithfulness"]["optimizers_passed"] is True
+
+
+def test_validations_under_out_are_found_and_a_bad_one_is_refused_before_training(reproduced, tmp_path):
+    folder = reproduced / "validation" / "dqn-Acrobot-v1"
+    folder.mkdir(parents=True)
+    ours = reproduced / "dqn-Acrobot-v1"
+    _io.write_json(folder / "validation.json", validate.compare_folders(ours, ours, other="pytorch"))
+    try:
+        result = CliRunner().invoke(app, ["reproduce", "--out", str(reproduced), "--runs", "2", "--ablation-runs",
+                                          "1", "--episodes", "4", "--quiet"])
+        assert result.exit_code == 0, result.output
+        md = (reproduced / "report.md").read_text()
+        assert "| DQN, Acrobot-v1 (study) | dqn-Acrobot-v1 | 4 | 2 / 2 |" in md and "| 1.000 | 1.000 | agree |" in md
+    finally:
+        (folder / "validation.json").unlink()
+        folder.rmdir()
+        folder.parent.rmdir()
+    fresh = tmp_path / "fresh"
+    result = CliRunner().invoke(app, ["reproduce", "--out", str(fresh), "--runs", "2", "--episodes", "4", "--quiet",
+                                      "--validation", str(tmp_path / "nowhere")])
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert result.exit_code == 2 and len(lines) == 1 and "nowhere" in lines[0], result.output
+    assert not fresh.exists() or not any(fresh.iterdir())
+
+
 def test_rerun_is_a_no_op_that_keeps_the_results(reproduced):
     records = reproduced / STUDY_PLAN[0].folder / "records.parquet"
     before = records.read_bytes()
@@ -124,7 +177,11 @@ def test_plot_and_report_on_saved_folders(reproduced, tmp_path):
 def test_the_python_api_returns_every_experiment_and_writes_tensorboard(reproduced, tmp_path):
     import gymlab
 
-    made = gymlab.reproduce(reproduced, runs=2, ablation_runs=1, episodes=4, quiet=True, tensorboard=tmp_path / "tb")
+    record = (reproduced / "faithfulness.json").read_bytes()
+    made = gymlab.reproduce(reproduced, runs=2, ablation_runs=1, episodes=4, quiet=True, tensorboard=tmp_path / "tb",
+                            faithfulness=False)
+    # not measured again, but the saved record is still the report's section
+    assert (reproduced / "faithfulness.json").read_bytes() == record and "## Faithfulness" in made.report_md.read_text()
     expected = [p.folder for p in STUDY_PLAN] + [f"ablations/{p.folder}" for p in ABLATION_PLAN]
     assert list(made.results) == expected and made.report_md == reproduced / "report.md"
     assert made.searches == tuple(reproduced / "searches" / f"{a}-{e}-alpha" for a, e, _, _ in SEARCH_PLAN)

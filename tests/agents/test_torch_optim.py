@@ -1,63 +1,22 @@
-"""agents/torch_optim.py against torch.optim's own trajectories (tests/fixtures/torch_optim.npz, made by
-tests/fixtures/make_torch_optim_fixtures.py with torch 2.13 CPU): <= 1e-6 absolute over all 405 steps of a
-gradient sequence whose scale changes (5 steps of 3, 200 of 0.3, 200 of 1), for every option."""
-
-import json
-import pathlib
+"""agents/torch_optim.py against torch.optim's own trajectories (src/gymlab/experiments/data/torch_optim.npz,
+made by tests/fixtures/make_torch_optim_fixtures.py with torch 2.13 CPU, read by experiments.optim_check):
+<= 1e-6 absolute over all 405 steps of a gradient sequence whose scale changes (5 steps of 3, 200 of 0.3,
+200 of 1), for every option."""
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import optax
 import pytest
-from jax import lax
 
 from gymlab.agents import base, torch_optim
+from gymlab.experiments import optim_check
+from gymlab.experiments.optim_check import build, max_error, run
 
-FIXTURE = pathlib.Path(__file__).parents[1] / "fixtures" / "torch_optim.npz"
-with np.load(FIXTURE, allow_pickle=False) as _data:
-    DATA = {k: _data[k] for k in _data.files}
-OPTIONS = json.loads(str(DATA["options"]))["options"]
-LEAVES = sorted(k.split("/")[1] for k in DATA if k.startswith("init/"))
-INIT = {k: jnp.asarray(DATA[f"init/{k}"]) for k in LEAVES}
-GRADS = {k: jnp.asarray(DATA[f"grads/{k}"]) for k in LEAVES}
-
-
-def expected(name: str) -> dict:
-    return {k: DATA[f"{name}/{k}"] for k in LEAVES}
-
-
-def build(spec: dict, **numbers) -> optax.GradientTransformation:
-    """The torch_optim optimizer of a fixture spec; `numbers` override its values (may be traced)."""
-    s = spec | numbers
-    steps = []
-    if s["clip"] == "value":
-        steps.append(torch_optim.clip_grad_value(s["clip_max"]))
-    elif s["clip"] == "norm":
-        steps.append(torch_optim.clip_grad_norm(s["clip_max"]))
-    lr = torch_optim.linear_lr(s["lr"], s["lr_end"], s["lr_decay_updates"])
-    if s["optimizer"] == "sgd":
-        steps.append(torch_optim.sgd(lr, s["momentum"], s["dampening"], s["weight_decay"], s["nesterov"]))
-    else:
-        steps.append(torch_optim.adam(lr, weight_decay=s["weight_decay"], amsgrad=s["amsgrad"],
-                                      decoupled=s["optimizer"] == "adamw"))
-    return optax.chain(*steps)
-
-
-def run(opt: optax.GradientTransformation, params=INIT, grads=GRADS) -> dict:
-    """The parameters after each step of `opt` fed `grads`: {leaf: [T, *shape]} (one compiled scan)."""
-
-    def step(carry, g):
-        p, state = carry
-        updates, state = opt.update(g, state, p)
-        p = optax.apply_updates(p, updates)
-        return (p, state), p
-
-    return lax.scan(step, (params, opt.init(params)), grads)[1]
-
-
-def max_error(got: dict, want: dict) -> float:
-    return max(float(np.max(np.abs(np.asarray(got[k]) - want[k]))) for k in LEAVES)
+DATA = optim_check.fixture()["arrays"]
+OPTIONS = optim_check.fixture()["options"]
+LEAVES = optim_check.fixture()["leaves"]
+expected = optim_check.leaf_arrays
 
 
 @pytest.mark.parametrize("name", sorted(OPTIONS))

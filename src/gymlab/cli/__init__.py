@@ -1,8 +1,9 @@
 """The `gymlab` command line, the top layer: one module per command group, the only code importing typer.
 
     train.py    train                      inspect.py  evaluate, render, presets
-    report.py   plot, report               validate.py validate        reproduce.py  reproduce
-    sweep.py    sweep                      export.py   export (TensorBoard)
+    report.py   plot, report               validate.py validate, faithfulness
+    sweep.py    sweep                      reproduce.py  reproduce
+    export.py   export (TensorBoard)
 
 Importing it imports no JAX (`gymlab --help` and `gymlab presets` start fast); commands that compute
 set up JAX first (`_common.jax_command`). Errors: see `_common`.

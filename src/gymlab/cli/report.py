@@ -36,11 +36,17 @@ def plot(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the figu
 def report(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the report.")] = Path("report"),
            ablation: Annotated[list[Path] | None, typer.Option(help="An ablation variant folder (repeatable).")] = None,
            command: Annotated[str | None, typer.Option(help="The command that reproduces the results.")] = None,
-           band: BandOpt = Band.std) -> None:
+           band: BandOpt = Band.std,
+           faithfulness: Annotated[Path | None, typer.Option(metavar="FILE", help="A faithfulness.json (`gymlab "
+                                                             "faithfulness`) to add as a section.")] = None) -> None:
     """report.md and a self-contained report.html: gymlab's numbers beside the study's."""
+    from gymlab.errors import GymlabError
     from gymlab.report.build import write_report
 
-    md, page = write_report(dirs, out, ablation_dirs=ablation or (), command=command, band=band.value)
+    if faithfulness is not None and not faithfulness.is_file():
+        raise GymlabError(f"{faithfulness}: no such faithfulness record")
+    md, page = write_report(dirs, out, ablation_dirs=ablation or (), command=command, band=band.value,
+                            faithfulness=faithfulness)
     typer.echo(f"{md}\n{page}")
 
 

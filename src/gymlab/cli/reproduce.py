@@ -24,6 +24,12 @@ def reproduce(
                                                      "DIR/<experiment folder>/run_NNN (extra: gymlab[tensorboard]).")] = None,
     searches: Annotated[bool, typer.Option("--searches/--no-searches", help="Also the study's step-size "
                                            "searches (REINFORCE, tied rates; RUNS runs per cell).")] = True,
+    faithfulness: Annotated[bool, typer.Option("--faithfulness/--no-faithfulness", help="Also measure "
+                                               "OUT/faithfulness.json: optimizers against torch.optim, update "
+                                               "parity (with gymlab[reference]), validation results.")] = True,
+    validation: Annotated[list[Path] | None, typer.Option(metavar="DIR", help="A `gymlab validate --reference "
+                                                          "pytorch` folder for the record (repeatable; those "
+                                                          "under OUT/validation/ are found anyway).")] = None,
     quiet: Quiet = False,
 ) -> None:
     """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
@@ -33,7 +39,7 @@ def reproduce(
     with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
         made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
                                 ablations=ablation_runs > 0, quiet=quiet, tensorboard=tensorboard, backend=where,
-                                searches=searches)
+                                searches=searches, faithfulness=faithfulness, validations=validation or ())
     typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
 
 

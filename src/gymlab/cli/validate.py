@@ -38,6 +38,39 @@ def validate(
         typer.echo(report["verdict"])
 
 
+def faithfulness(
+    out: Annotated[Path, typer.Option(help="Folder of the record (e.g. a reproduction's); writes "
+                                           "OUT/faithfulness.json.")] = Path("results"),
+    validation: Annotated[list[Path] | None, typer.Option(metavar="DIR", help="A `gymlab validate` folder or its "
+                                                          "validation.json (repeatable; OUT/validation/*/ are "
+                                                          "found anyway).")] = None,
+    parity: Annotated[bool, typer.Option("--parity/--no-parity", help="Update parity with the PyTorch "
+                                         "reference (skipped without gymlab[reference]).")] = True,
+    json_out: Annotated[bool, typer.Option("--json", help="Print faithfulness.json on stdout.")] = False,
+) -> None:
+    """Measure how close gymlab is to PyTorch: optimizers against torch.optim's recorded steps, update
+    parity with the PyTorch reference, and the verdicts of `validate --reference pytorch` runs."""
+    from gymlab.experiments import faithfulness as fm
+
+    record = fm.measure(fm.collect_validations(out, validation or ()), parity=parity)
+    path = fm.write(record, out)
+    if json_out:
+        emit_json(record)
+        return
+    opt, par = record["optimizers"], record["parity"]
+    typer.echo(f"optimizers: {sum(r['passed'] for r in opt['options'])}/{len(opt['options'])} options within "
+               f"{opt['bound']:g} of torch.optim")
+    if par["status"] == "skipped":
+        typer.echo(f"update parity: skipped ({par['reason']})")
+    else:
+        typer.echo(f"update parity: {sum(r['passed'] for r in par['cases'])}/{len(par['cases'])} cases within "
+                   f"{par['bound']:g} of the PyTorch reference")
+    for v in record["validations"]:
+        typer.echo(f"validate {v['algo']} {v['env']} vs {v['other']}: {v['verdict']}")
+    typer.echo(f"record: {path}")
+
+
 def register(app: typer.Typer) -> None:
-    """Add `validate` to `app`."""
+    """Add `validate` and `faithfulness` to `app`."""
     app.command("validate")(jax_command(validate))
+    app.command("faithfulness")(jax_command(faithfulness))

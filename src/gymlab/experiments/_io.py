@@ -93,6 +93,19 @@ def read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     return arrays, meta
 
 
+def read_json(path: Path, what: str) -> Any:
+    """The JSON in `path`; ExperimentError (one line naming the file and `what` it should be) when it is
+    missing or unreadable."""
+    from gymlab.experiments.errors import ExperimentError
+
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ExperimentError(f"{path}: no such {what}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ExperimentError(f"{path}: not a readable {what} ({type(exc).__name__})") from None
+
+
 def json_safe(obj: Any) -> Any:
     """Plain JSON types: numpy scalars unwrapped, non-finite floats as None."""
     if isinstance(obj, dict):

@@ -1,4 +1,4 @@
-"""The reproduction report: gymlab's numbers beside the study's, the conclusion test, ablations, figures.
+"""The reproduction report: gymlab's numbers beside the study's, the conclusion test, ablations, faithfulness, figures.
 
 Reads saved results folders only. Wording is strict: an experiment is "reproduced" only when the study's
 converged mean lies inside gymlab's bootstrap 95% CI of the converged mean over finite runs; otherwise it
@@ -21,6 +21,7 @@ from gymlab.plots.folders import (Experiment, config_differences, difference_lab
 from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown, number as _f
 from gymlab.plots.sweep_folder import is_sweep, load_sweep
 from gymlab.report.budget import budget_section
+from gymlab.report.faithfulness import faithfulness_section
 from gymlab.report.searches import reasons_section
 from gymlab.report.study import CONCLUSION, SOURCE, study_result
 from gymlab.report.sweep import sweep_section
@@ -241,15 +242,16 @@ def details_section(exps: Sequence[Experiment], command: str | None) -> list[Blo
 
 
 def _experiment_blocks(exps: Sequence[Experiment], ablation_dirs: Sequence[AblationItem], fig_dir: Path,
-                       command: str | None, band: str, budget: bool) -> tuple[list[Block], dict]:
-    """The sections of results folders (study numbers, conclusion, ablation, budget, figures, runs) and
-    their summary."""
+                       command: str | None, band: str, budget: bool,
+                       faithfulness: list[Block]) -> tuple[list[Block], dict]:
+    """The sections of results folders (study numbers, conclusion, ablation, budget, `faithfulness`,
+    figures, runs) and their summary."""
     summaries = [stats.summarize(e) for e in exps]
     blocks: list[Block] = [Para(f"Study: {SOURCE}."), *experiments_section(exps, summaries)]
     conclusion, tests = conclusion_section(exps)
     ablation, variants = ablation_section(ablation_dirs, exps, fig_dir, band)
     budgets, reached = budget_section([e.path for e in exps], fig_dir) if budget else ([], [])
-    blocks += conclusion + ablation + budgets + [Heading(2, "Figures")]
+    blocks += conclusion + ablation + budgets + faithfulness + [Heading(2, "Figures")]
     blocks += [Image(title, paths[0]) for title, paths in plot_experiments(exps, fig_dir, band)]
     blocks += details_section(exps, command)
     return blocks, {"experiments": [{"folder": str(e.path), **s} for e, s in zip(exps, summaries)],
@@ -257,15 +259,18 @@ def _experiment_blocks(exps: Sequence[Experiment], ablation_dirs: Sequence[Ablat
 
 
 def write_report(dirs: Sequence[str | PathLike], out_dir: str | PathLike, ablation_dirs: Sequence[AblationItem] = (),
-                 command: str | None = None, band: str = "std", budget: bool = False) -> tuple[Path, Path]:
+                 command: str | None = None, band: str = "std", budget: bool = False,
+                 faithfulness: str | PathLike | None = None) -> tuple[Path, Path]:
     """report.md, report.html (self-contained), summary.json and figures/ in `out_dir` from results folders;
     a sweep folder (one holding sweep.yaml) among `dirs` gets a sweep section, and the study's stated
     step-size reasons are tested on the sweeps that hold their cells. `budget`: a budget-sensitivity
-    section of the results folders."""
+    section of the results folders. `faithfulness`: a faithfulness.json to render as a section (a path
+    with no file there: a line saying how to make one)."""
     if not dirs:
         raise GymlabError("no results folder given")
     sweeps = [load_sweep(d) for d in dirs if is_sweep(d)]
     exps = load_experiments([d for d in dirs if not is_sweep(d)]) if len(sweeps) < len(dirs) else []
+    faithful, faithful_summary = faithfulness_section(faithfulness) if faithfulness is not None else ([], None)
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -275,16 +280,18 @@ def write_report(dirs: Sequence[str | PathLike], out_dir: str | PathLike, ablati
     blocks: list[Block] = [Heading(1, title)]
     summary: dict = {}
     if exps:
-        body, summary = _experiment_blocks(exps, ablation_dirs, out / "figures", command, band, budget)
+        body, summary = _experiment_blocks(exps, ablation_dirs, out / "figures", command, band, budget, faithful)
         blocks += body
     for sweep in sweeps:
         body, sweep_summary = sweep_section(sweep, out / "figures", band)
         blocks += body
         summary.setdefault("sweeps", []).append(sweep_summary)
     reasons, tested = reasons_section(sweeps)
-    blocks += reasons
+    blocks += reasons + ([] if exps else faithful)
     if tested:
         summary["study_reasons"] = tested
+    if faithful_summary is not None:
+        summary["faithfulness"] = faithful_summary
     md, page = out / "report.md", out / "report.html"
     md.write_text(to_markdown(blocks, out))
     page.write_text(to_html(blocks, title))

@@ -153,16 +153,19 @@ class Reproduction:
 
 def reproduce(out: str | PathLike = "results", *, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
               episodes: int | None = None, quiet: bool = False,
-              tensorboard: str | PathLike | None = None, searches: bool = True) -> Reproduction:
+              tensorboard: str | PathLike | None = None, searches: bool = True, faithfulness: bool = True,
+              validations: Sequence[str | PathLike] = ()) -> Reproduction:
     """The whole study, as `gymlab reproduce`: 4 experiments x `runs` runs, the ablation (`ablation_runs`
     runs per variant; 0 for none), the study's step-size searches (`searches`; sweep folders under
     OUT/searches), figures and report under `out` (resumes). `episodes` caps every budget (a quick
-    look); `tensorboard`: experiment OUT/<folder> writes events to TENSORBOARD/<folder>."""
+    look); `tensorboard`: experiment OUT/<folder> writes events to TENSORBOARD/<folder>; `faithfulness`:
+    OUT/faithfulness.json with the `gymlab validate` folders `validations` (and OUT/validation/*/)."""
     _configure_jax()
     with user_errors():
         made = _reproduction_module().reproduce(out, runs=runs, ablation_runs=ablation_runs, seed=seed,
                                                 episodes=episodes, ablations=ablation_runs > 0, quiet=quiet,
-                                                tensorboard=tensorboard, searches=searches)
+                                                tensorboard=tensorboard, searches=searches,
+                                                faithfulness=faithfulness, validations=validations)
     found = {str(Path(f).relative_to(out)): load(f) for f in made["folders"]}
     return Reproduction(found, made["report_md"], made["report_html"], made["figures"], tuple(made["searches"]))
 

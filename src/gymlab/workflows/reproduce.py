@@ -6,6 +6,8 @@ Layout of the output folder::
     OUT/ablations/<algo>-<env>-<variant>/   the ablation variants, fewer runs each
     OUT/searches/<algo>-<env>-alpha/        the study's step-size searches (sweep folders, tied rates)
     OUT/figures/                            the study's figures, comparisons, the ablation figures
+    OUT/faithfulness.json                   optimizer and update parity with PyTorch, validation verdicts
+    OUT/validation/<name>/                  `gymlab validate --reference pytorch` folders (run by the user)
     OUT/report.md, OUT/report.html, OUT/summary.json   gymlab's numbers beside the study's
 
 Every folder is an ordinary results folder, so an interrupted `reproduce` resumes where it stopped.
@@ -16,10 +18,12 @@ from __future__ import annotations
 import dataclasses
 import shlex
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from gymlab.experiments import config as config_mod
+from gymlab.experiments import faithfulness as faithfulness_mod
 from gymlab.experiments import sweep as sweep_mod
 from gymlab.experiments import sweep_spec
 from gymlab.experiments.runner import run_experiment
@@ -123,20 +127,27 @@ def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | 
 
 def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
               episodes: int | None = None, ablations: bool = True, quiet: bool = False,
-              tensorboard: str | Path | None = None, backend: Any = None, searches: bool = True) -> dict:
+              tensorboard: str | Path | None = None, backend: Any = None, searches: bool = True,
+              faithfulness: bool = True, validations: Sequence[str | Path] = ()) -> dict:
     """Run (or resume) every planned experiment under `out`, then draw the figures and write the report.
 
     `backend` trains each experiment's runs (default: this process; see experiments.units.open_backend).
     `searches`: also the study's step-size searches (`SEARCH_PLAN`, `runs` runs per cell, in this process),
     each reason the study gives tested on them in the report. The report has a budget-sensitivity section.
 
+    `faithfulness`: measure OUT/faithfulness.json (experiments.faithfulness: the optimizer check, update
+    parity when torch is installed, and the `gymlab validate` results of `validations` (folders or
+    validation.json files) and of OUT/validation/*/); the report renders the record found there.
+
     With `tensorboard`, experiment OUT/<folder> writes its events to TENSORBOARD/<folder>. Returns
     {"report_md", "report_html", "figures": paths, "folders": every experiment's folder, "searches": the
-    search sweep folders}.
+    search sweep folders, "faithfulness": the record's path or None}.
     """
     out = Path(out)
     items = plan(runs, ablation_runs, seed, episodes, ablations)
     sweeps = plan_searches(runs, seed, episodes) if searches else []
+    # read before anything trains: a bad --validation is refused up front
+    checked = faithfulness_mod.collect_validations(out, validations)
     for i, (folder, exp_config, _) in enumerate(items, 1):
         if not quiet:
             print(f"[{i}/{len(items)}] {exp_config['algo']} on {exp_config['env']} "
@@ -149,10 +160,15 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
             print(f"[search {i}/{len(sweeps)}] {spec['algo']} on {spec['env']} ({folder}): {len(spec['cells'])} "
                   f"cells x {spec['runs']} runs x {spec['episodes']} episodes", flush=True)
         sweep_mod.execute(spec, out / folder, progress=not quiet, quiet=quiet)
+    record = None
+    if faithfulness:
+        if not quiet:
+            print(f"[faithfulness] optimizers, update parity, {len(checked)} validation result(s)", flush=True)
+        record = faithfulness_mod.write(faithfulness_mod.measure(checked), out)
     study_dirs = [out / f for f, _, label in items if label is None]
     ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
     command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None
     md, html = write_report([*study_dirs, *(out / f for f, _ in sweeps)], out, ablation_dirs=ablation_dirs,
-                            command=command, budget=True)
+                            command=command, budget=True, faithfulness=out / faithfulness_mod.FILE)
     return {"report_md": md, "report_html": html, "figures": out / "figures", "folders": [out / f for f, _, _ in items],
-            "searches": [out / f for f, _ in sweeps]}
+            "searches": [out / f for f, _ in sweeps], "faithfulness": record}
