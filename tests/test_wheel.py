@@ -8,6 +8,7 @@ does not load the editable install of this checkout. `gymlab` must then come fro
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -37,6 +38,7 @@ def test_the_wheel_installs_and_runs_outside_the_repository(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "gymlab/cli/__init__.py" in names and "gymlab/workflows/reproduce.py" in names
     assert any(n.endswith("entry_points.txt") for n in names)
+    assert "gymlab/experiments/data/torch_optim.npz" in names  # package data: the faithfulness record reads it
 
     venv = tmp_path / "venv"
     run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=tmp_path)
@@ -52,3 +54,5 @@ def test_the_wheel_installs_and_runs_outside_the_repository(tmp_path):
     run([gymlab, "train", "reinforce", "CartPole-v0", "--runs", "1", "--episodes", "2", "--out", "out", "--quiet"],
         cwd=tmp_path)
     assert (tmp_path / "out" / "summary.json").is_file() and (tmp_path / "out" / "params" / "run_000.safetensors").is_file()
+    run([gymlab, "faithfulness", "--out", "faith", "--no-parity"], cwd=tmp_path)  # finds its fixture installed
+    assert json.loads((tmp_path / "faith" / "faithfulness.json").read_text())["optimizers"]["passed"] is True

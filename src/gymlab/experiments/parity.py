@@ -37,7 +37,7 @@ MAX_LENGTH = 40
 # and norm clipping act on most updates.
 CLIPS = [("value", 100.0), ("value", 0.02), ("norm", 0.5), ("none", 1.0)]
 # measured: 6e-8 through update 39, then one ReLU flip (see above) -> 7.5e-5 at update 49
-KNOWN_FLIP = "one ReLU rounding flip near update 45 (docs/faithfulness.md)"
+KNOWN_FLIP = "a jump at one ReLU rounding flip near update 45, not a drift; see docs/faithfulness.md"
 
 
 @dataclasses.dataclass(frozen=True)

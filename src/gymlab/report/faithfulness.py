@@ -95,7 +95,7 @@ def parity_blocks(parity: dict) -> list[Block]:
         worst = max(finite, key=lambda c: c["max_abs_diff"], default=None)
         over = [f"{c['case']}: {_sci(c['max_abs_diff'])}" + (f" ({c['note']})" if c.get("note") else "")
                 for c in cases if not c["passed"]]
-        rows.append([algo, env, str(len(cases)), f"{len(cases) - len(over)}/{len(cases)}",
+        rows.append([display_name(algo), env, str(len(cases)), f"{len(cases) - len(over)}/{len(cases)}",
                      f"{_sci(worst['max_abs_diff'])} ({worst['case']})" if worst else "—", "; ".join(over) or "none"])
     return [head,
             Para(f"The same initial weights and the same {parity['updates']} mini-batches (DQN) or episodes "
