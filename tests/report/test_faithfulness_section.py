@@ -92,6 +92,11 @@ def _damaged(record_path, tmp_path, kind: str):
     elif kind == "error-is-text":
         record["optimizers"]["options"][0]["max_abs_error"] = "small"
         text = json.dumps(record)
+    elif kind == "passed-is-text":
+        record["optimizers"]["options"][0]["passed"] = "yes"
+        text = json.dumps(record)
+    elif kind == "a-list":
+        text = json.dumps([record])
     elif kind == "bad-parity-status":
         record["parity"]["status"] = "maybe"
         text = json.dumps(record)
@@ -103,7 +108,8 @@ def _damaged(record_path, tmp_path, kind: str):
     return path
 
 
-KINDS = ["not-json", "truncated", "no-optimizers", "error-is-text", "bad-parity-status", "validation-side"]
+KINDS = ["not-json", "truncated", "no-optimizers", "error-is-text", "passed-is-text", "a-list", "bad-parity-status",
+         "validation-side"]
 
 
 @pytest.mark.parametrize("kind", KINDS)

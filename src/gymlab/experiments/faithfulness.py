@@ -77,6 +77,7 @@ def _side(side: dict) -> dict[str, Any]:
 
 
 def _number(value: Any) -> float | None:
+    """`value` as a float (None stays None); ValueError for anything but a JSON number."""
     if value is None:
         return None
     if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -30,46 +30,60 @@ def load_record(path: str | Path) -> dict[str, Any]:
 
 
 def _check(record: dict) -> None:
-    """Touch every field the section reads, so a damaged record fails before anything is written."""
+    """Check every field the section reads, so a damaged record fails before anything is written."""
+    if not isinstance(record, dict):
+        raise ValueError(f"top level: {type(record).__name__}, not an object")
     opt = record["optimizers"]
-    _numbers(opt, "bound", "steps")
+    _fields(opt, NUMBER, "bound", "steps")
     for row in opt["options"]:
-        str(row["option"]), str(row["setting"]), bool(row["passed"])
-        _numbers(row, "max_abs_error", optional=True)
+        _fields(row, str, "option", "setting")
+        _fields(row, bool, "passed")
+        _fields(row, OPTIONAL_NUMBER, "max_abs_error")
     parity = record["parity"]
     if parity["status"] == "measured":
-        _numbers(parity, "bound", "updates")
+        _fields(parity, NUMBER, "bound", "updates")
         for row in parity["cases"]:
-            str(row["algo"]), str(row["env"]), str(row["case"]), bool(row["passed"])
-            _numbers(row, "max_abs_diff", optional=True)
+            _fields(row, str, "algo", "env", "case")
+            _fields(row, bool, "passed")
+            _fields(row, OPTIONAL_NUMBER, "max_abs_diff")
     elif parity["status"] != "skipped":
         raise ValueError(f"parity status {parity['status']!r}")
     for v in record["validations"]:
-        str(v["algo"]), str(v["env"]), str(v["other"]), bool(v["agree"])
-        _numbers(v, "episodes", "p_converged", "p_mean_length_all", optional=True)
+        _fields(v, str, "algo", "env", "other")
+        _fields(v, bool, "agree")
+        _fields(v, OPTIONAL_NUMBER, "episodes", "p_converged", "p_mean_length_all")
         for side in ("compiled", v["other"]):
-            _numbers(v["sides"][side], "runs")
+            _fields(v["sides"][side], NUMBER, "runs")
             for stat in ("converged", "mean_length_all"):
-                _numbers(v["sides"][side][stat], "mean", "ci_low", "ci_high", optional=True)
+                _fields(v["sides"][side][stat], OPTIONAL_NUMBER, "mean", "ci_low", "ci_high")
 
 
-def _numbers(obj: dict, *keys: str, optional: bool = False) -> None:
+NUMBER, OPTIONAL_NUMBER = "number", "number or null"  # JSON numbers (not booleans); null allowed
+
+
+def _fields(obj: dict, kind: type | str, *keys: str) -> None:
+    """ValueError naming the first of `keys` in `obj` that is not of `kind`; KeyError for a missing one."""
     for k in keys:
         v = obj[k]
-        if (v is None and optional) or (isinstance(v, (int, float)) and not isinstance(v, bool)):
+        if kind == OPTIONAL_NUMBER and v is None:
             continue
-        raise ValueError(f"{k}: {v!r}")
+        number_ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+        if not (number_ok if kind in (NUMBER, OPTIONAL_NUMBER) else isinstance(v, kind)):
+            raise ValueError(f"{k}: {v!r}")
 
 
 def _sci(x: float | None) -> str:
+    """"4.2e-07"; "not finite" for null."""
     return "not finite" if x is None else f"{x:.1e}"
 
 
 def _mark(passed: bool) -> str:
+    """"yes" / "no"."""
     return "yes" if passed else "no"
 
 
 def optimizer_blocks(opt: dict) -> list[Block]:
+    """The optimizer check: a sentence and one row per option."""
     rows = [[r["option"], r["setting"], _sci(r["max_abs_error"]), _mark(r["passed"])] for r in opt["options"]]
     worst = max((r["max_abs_error"] for r in opt["options"] if r["max_abs_error"] is not None), default=None)
     failed = [r["option"] for r in opt["options"] if not r["passed"]]
@@ -83,6 +97,7 @@ def optimizer_blocks(opt: dict) -> list[Block]:
 
 
 def parity_blocks(parity: dict) -> list[Block]:
+    """Update parity: one row per (algorithm, env) with its largest difference and the cases over the bound."""
     head = Heading(3, "Update parity with the PyTorch reference")
     if parity["status"] == "skipped":
         return [head, Para(f"Not measured: {parity.get('reason', 'skipped')}.")]
@@ -115,10 +130,12 @@ def _folder(source: str) -> str:
 
 
 def _mean_ci(stat: dict) -> str:
+    """"58.4 [42.5, 79.9]"."""
     return f"{number(stat['mean'], 1)} [{number(stat['ci_low'], 1)}, {number(stat['ci_high'], 1)}]"
 
 
 def validation_blocks(validations: list[dict]) -> list[Block]:
+    """One row per validation: both sides' converged and all-episode means, both p values, the verdict."""
     head = Heading(3, "Whole learning runs: `gymlab validate --reference pytorch`")
     if not validations:
         return [head, Para("No validation results in the record: run `gymlab validate ALGO --env ENV "
@@ -136,9 +153,10 @@ def validation_blocks(validations: list[dict]) -> list[Block]:
     others = sorted({OTHERS.get(v["other"], v["other"]) for v in validations})
     return [head,
             Para(f"gymlab's compiled trainer against {' and '.join(others)}, the same preset on both sides: "
-                 "each side's converged length (mean of a run's last 100 episodes; mean [bootstrap 95% CI] over runs) · mean "
-                 "length over all episodes; two-sided Mann–Whitney p on each; \"agree\" when no test (those two, "
-                 "episodes to solve, the CI of the difference) detects a difference at the 5% level."),
+                 "each side's converged length (mean of a run's last 100 episodes; mean [bootstrap 95% CI] over "
+                 "runs) · mean length over all episodes; two-sided Mann–Whitney p on each; \"agree\" when no "
+                 "test (those two, episodes to solve, the CI of the difference) detects a difference at the 5% "
+                 "level."),
             Table(["experiment", "folder", "episodes", "runs (gymlab / other)", "gymlab converged · all episodes",
                    "other converged · all episodes", "p (converged)", "p (all episodes)", "verdict"], rows)]
 
