@@ -11,6 +11,7 @@ import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -20,6 +21,22 @@ SCENARIOS = HERE / "scenarios.py"
 # The CLI through interrupted_cli.py, so GYMLAB_TEST_MODE=slow can slow its local chunks down.
 CLI = [sys.executable, str(HERE.parent / "experiments" / "interrupted_cli.py")]
 TWO_DEVICES = "--xla_force_host_platform_device_count=2"
+# The sweeps of the Ray sweep tests: (algo, grid, --set values). DQN: 3 cells of 2 runs (units of 1 and
+# 2 cells on 2 workers); REINFORCE: 2 cells of 10 runs (one whole vmap group per device each).
+_DQN = ["batch_size=16", "memory_size=256", "hidden=16,16", "runs=2"]
+SWEEPS = {
+    "dqn": ("dqn", {"lr": ["1e-3", "3e-4", "1e-4"]}, [*_DQN, "episodes=4", "chunk_episodes=2"]),
+    "reinforce": ("reinforce", {"lr_policy": ["1e-3", "4e-3"]}, ["hidden=16", "runs=10", "episodes=6",
+                                                                  "chunk_episodes=2"]),
+    "kill": ("dqn", {"lr": ["1e-3", "3e-4"]}, [*_DQN, "episodes=5", "chunk_episodes=3"]),
+}
+
+
+def sweep_args(name: str) -> list[str]:
+    """`gymlab sweep` arguments of SWEEPS[name] (quiet)."""
+    algo, grid, sets = SWEEPS[name]
+    grids = [a for k, v in grid.items() for a in ("--grid", f"{k}={','.join(v)}")]
+    return ["sweep", algo, "CartPole-v0", *grids, *[a for s in sets for a in ("--set", s)], "--quiet"]
 
 
 @functools.cache
@@ -100,6 +117,18 @@ def episodes_saved(out: Path) -> int:
         return 0
 
 
+def killed_locally(args: list, folder: Path, episodes: int, timeout: float = 240, **mode: str) -> int:
+    """`gymlab args` on the local backend (CLI subprocess, env `mode`) SIGKILLed once `folder`'s checkpoint
+    holds `episodes` episodes (or it ended, or `timeout` passed); the episodes the checkpoint then holds."""
+    proc = subprocess.Popen([*CLI, *args], env=env(**mode), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + timeout
+    while episodes_saved(folder) < episodes and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.02)
+    proc.kill()
+    proc.wait()
+    return episodes_saved(folder)
+
+
 @contextlib.contextmanager
 def exclusive(lock: Path):
     """Hold an flock on `lock` (made with its folder) while the block runs: one process at a time."""
@@ -107,6 +136,20 @@ def exclusive(lock: Path):
     with open(lock, "w") as f:
         fcntl.flock(f, fcntl.LOCK_EX)
         yield
+
+
+def shared_report(tmp_path_factory, name: str, make) -> tuple[Path, dict]:
+    """(ROOT, the JSON report of `make(ROOT)`), made once per test session in ROOT = a tmp folder `name`
+    that pytest-xdist workers share, under a lock."""
+    require_netns()
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / name
+    with exclusive(root.with_suffix(".lock")):
+        if not (root / "report.json").exists():
+            report = make(root)
+            root.mkdir(exist_ok=True)
+            (root / "report.json").write_text(json.dumps(report))
+    return root, read_json(root / "report.json")
 
 
 def read_json(path: Path) -> dict:

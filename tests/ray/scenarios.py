@@ -4,6 +4,10 @@
                                     and ROOT/partial-reinforce (started locally, killed) finished on Ray
     python scenarios.py kill ROOT   DQN on Ray (2 workers of 1 CPU) with its workers killed mid-unit (one
                                     by ray.kill, one by SIGKILL), then the same experiment not killed
+    python scenarios.py sweep ROOT  local sweeps, the same sweeps on Ray (2 workers of 2 CPUs), and
+                                    ROOT/partial-sweep (started locally, killed) finished on Ray
+    python scenarios.py sweep-kill ROOT   a DQN sweep on Ray (2 workers of 1 CPU) with both workers
+                                    killed mid-unit, then the same sweep not killed
 
 Prints one JSON line (what the workers were, what was killed); the test compares the folders.
 """
@@ -22,11 +26,12 @@ from gymlab import _jax_setup
 
 _jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout: 2 devices, like the workers
 
-from gymlab.experiments.config import resolve_config  # noqa: E402
+from gymlab.experiments.config import parse_set, resolve_config  # noqa: E402
 from gymlab.experiments.runner import run_experiment  # noqa: E402
+from gymlab.experiments.sweep import run_sweep  # noqa: E402
 from gymlab.experiments.units import make_trainer, open_backend  # noqa: E402
 
-from ray_helpers import episodes_saved  # noqa: E402
+from ray_helpers import SWEEPS, episodes_saved  # noqa: E402
 
 
 def config(algo: str, runs: int, episodes: int, chunk: int, *extra: tuple[str, str]) -> dict:
@@ -55,32 +60,76 @@ def same(root: Path) -> dict:
         return {"workers": workers_info(backend), "units": units, "resumed_from": resumed_from}
 
 
-def kill(root: Path) -> dict:
-    """Both workers killed at once while the second (last, shorter) chunk runs: worker 0 by ray.kill,
-    worker 1 by SIGKILL. An empty compile cache (GYMLAB_CACHE_DIR, set by the test) makes that chunk
-    compile for seconds in each worker, so the kills land inside units."""
-    cfg = config("dqn", 4, 5, 3)
-    out = root / "killed"
+def killed_mid_unit(root: Path, train, saved_in: Path, done: Path) -> dict:
+    """`train(out, backend)` into root/killed with both workers killed at once while the second (last,
+    shorter) chunk runs, worker 0 by ray.kill, worker 1 by SIGKILL; then into root/uninterrupted.
+    `saved_in` is the folder whose checkpoint shows the first chunk done, `done` a final file. An empty
+    compile cache (GYMLAB_CACHE_DIR, set by the test) makes that chunk compile for seconds in each
+    worker, so the kills land inside units."""
     seen = {}
     with open_backend("ray", num_cpus_per_unit=1, num_cpus=2, quiet=True) as backend:
 
         def killer():
-            while episodes_saved(out) < 3:
+            while episodes_saved(saved_in) < 3:
                 time.sleep(0.005)
-            seen.update(pids=list(backend.pids), saved=episodes_saved(out),
-                        complete=(out / "records.parquet").exists())
+            seen.update(pids=list(backend.pids), saved=episodes_saved(saved_in), complete=done.exists())
             backend.ray.kill(backend.actors[0], no_restart=False)
             os.kill(backend.pids[1], signal.SIGKILL)
 
         thread = threading.Thread(target=killer, daemon=True)
         thread.start()
-        run_experiment(cfg, out, progress=False, quiet=True, backend=backend)
+        train(root / "killed", backend)
         thread.join(timeout=5)
         seen["pids_after"] = [w["pid"] for w in workers_info(backend)]
-        run_experiment(cfg, root / "uninterrupted", progress=False, quiet=True, backend=backend)
+        train(root / "uninterrupted", backend)
     return seen
+
+
+def kill(root: Path) -> dict:
+    cfg = config("dqn", 4, 5, 3)
+    return killed_mid_unit(root, lambda out, backend: run_experiment(cfg, out, progress=False, quiet=True,
+                                                                     backend=backend),
+                           root / "killed", root / "killed" / "records.parquet")
+
+
+def sweep_of(name: str, out: Path, backend=None) -> dict:
+    algo, grid, sets = SWEEPS[name]
+    return run_sweep(algo, "CartPole-v0", out, grid=grid, overrides=parse_set(sets), progress=False, quiet=True,
+                     backend=backend)
+
+
+def logged_units(backend) -> list:
+    """The run slices of every `run_units` call on `backend`, from now on (what went to the workers)."""
+    calls, real = [], backend.run_units
+
+    def run_units(exp_config, work, n, keys=None):
+        calls.append([[r.start, r.stop] for r, _ in work])
+        return real(exp_config, work, n, keys=keys)
+
+    backend.run_units = run_units
+    return calls
+
+
+def sweep(root: Path) -> dict:
+    for name in ("dqn", "reinforce"):
+        sweep_of(name, root / f"local-sweep-{name}")
+    with open_backend("ray", num_cpus_per_unit=2, num_cpus=4, quiet=True) as backend:
+        calls = logged_units(backend)
+        units = {}
+        for name in ("dqn", "reinforce"):
+            sweep_of(name, root / f"ray-sweep-{name}", backend)
+            units[name], calls[:] = list(calls), []
+        resumed_from = episodes_saved(root / "partial-sweep" / "groups" / "search-g0")
+        sweep_of("reinforce", root / "partial-sweep", backend)
+        return {"workers": workers_info(backend), "units": units, "resumed_units": calls, "resumed_from": resumed_from}
+
+
+def sweep_kill(root: Path) -> dict:
+    return killed_mid_unit(root, lambda out, backend: sweep_of("kill", out, backend),
+                           root / "killed" / "groups" / "search-g0", root / "killed" / "sweep.parquet")
 
 
 if __name__ == "__main__":
     name, root = sys.argv[1], Path(sys.argv[2])
-    print(json.dumps({"same": same, "kill": kill}[name](root)), flush=True)
+    scenarios = {"same": same, "kill": kill, "sweep": sweep, "sweep-kill": sweep_kill}
+    print(json.dumps(scenarios[name](root)), flush=True)

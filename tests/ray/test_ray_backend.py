@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 from exp_helpers import assert_same_results
-from ray_helpers import (CLI, alive, descendants, env, episodes_saved, exclusive, netns_command, read_json,
-                         require_netns, scenario)
+from ray_helpers import (CLI, alive, descendants, env, episodes_saved, killed_locally, netns_command, read_json,
+                         require_netns, scenario, shared_report)
 
 TRAIN_RF = ["train", "reinforce", "CartPole-v0", "--runs", "20", "--episodes", "6", "--set", "chunk_episodes=2",
             "--quiet"]
@@ -24,24 +24,15 @@ TRAIN_DQN = ["train", "dqn", "CartPole-v0", "--runs", "4", "--episodes", "60", "
 
 @pytest.fixture(scope="module")
 def same_root(tmp_path_factory):
-    """Local references, Ray runs of the same experiments, and a local run killed then finished on Ray:
-    made once per test session (pytest-xdist workers share it, under a lock)."""
-    require_netns()
-    base = tmp_path_factory.getbasetemp()
-    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "ray-same"
-    with exclusive(root.with_suffix(".lock")):
-        if not (root / "report.json").exists():
-            partial = root / "partial-reinforce"
-            proc = subprocess.Popen([*CLI, *TRAIN_RF, "--out", partial], env=env(GYMLAB_TEST_MODE="slow"),
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-            deadline = time.monotonic() + 240
-            while episodes_saved(partial) < 2 and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.02)
-            proc.kill()
-            proc.wait()
-            assert 2 <= episodes_saved(partial) < 6, "the local run was not killed part-way"
-            (root / "report.json").write_text(json.dumps(scenario("same", root)))
-    return root, read_json(root / "report.json")
+    """Local references, Ray runs of the same experiments, and a local run killed then finished on Ray."""
+
+    def make(root):
+        partial = root / "partial-reinforce"
+        held = killed_locally([*TRAIN_RF, "--out", partial], partial, 2, GYMLAB_TEST_MODE="slow")
+        assert 2 <= held < 6, "the local run was not killed part-way"
+        return scenario("same", root)
+
+    return shared_report(tmp_path_factory, "ray-same", make)
 
 
 @pytest.mark.parametrize("algo", ["reinforce", "dqn"])

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import emit_json, jax_command
+from gymlab.cli._common import Address, Backend, CpusPerUnit, emit_json, jax_command
 
 Many = list[str] | None
 
@@ -43,19 +43,25 @@ def register(app: typer.Typer) -> None:
         yes: Annotated[bool, typer.Option("--yes", help="Allow more cells than the limit.")] = False,
         out: Annotated[Path | None, typer.Option(help="Sweep folder (default results/sweep-ALGO-ENV). "
                                                       "Rerunning the same command on it resumes.")] = None,
+        backend: Backend = "local",
+        address: Address = None,
+        num_cpus_per_unit: CpusPerUnit = 1,
         quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars or status lines.")] = False,
         json_out: Annotated[bool, typer.Option("--json", help="Print ranking.json on stdout.")] = False,
     ) -> None:
         """Train every cell of a grid or random search (one compiled program per structure), rank the cells."""
         from gymlab.experiments import sweep as sweep_mod
-        from gymlab.experiments import sweep_score, sweep_spec
+        from gymlab.experiments import sweep_score, sweep_spec, units
         from gymlab.experiments.config import parse_set
 
-        made = sweep_mod.run_sweep(
-            algo, env, out or Path("results") / f"sweep-{algo}-{env}", grid=sweep_spec.parse_grid(grid or []),
-            random=random, space=sweep_spec.parse_space(space or []), preset=preset, config_file=config,
+        resolved = sweep_mod.resolve(  # bad input is refused before any backend starts
+            algo, env, grid=sweep_spec.parse_grid(grid or []), random=random,
+            space=sweep_spec.parse_space(space or []), preset=preset, config_file=config,
             overrides=parse_set(set_ or []), runs=runs, episodes=episodes, seed=seed, spec_file=spec,
-            confirm=confirm, yes=yes, progress=not json_out, quiet=quiet)
+            confirm=confirm, yes=yes)
+        with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+            made = sweep_mod.execute(resolved, out or Path("results") / f"sweep-{algo}-{env}",
+                                     progress=not json_out, quiet=quiet, backend=where)
         if json_out:
             emit_json(made["ranking"])
         else:

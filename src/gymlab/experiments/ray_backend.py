@@ -75,6 +75,9 @@ class UnitWorker:
     def init(self, exp_config: dict, runs: list[int]) -> Any:
         return self.program.init(exp_config, runs)
 
+    def init_keys(self, exp_config: dict, keys: Any) -> Any:
+        return self.program.init_keys(exp_config, keys)
+
     def advance(self, exp_config: dict, carries: Any, n: int) -> tuple[Any, dict]:
         return self.program.advance(exp_config, carries, n)
 
@@ -141,20 +144,26 @@ class RayBackend:
     def session(self, exp_config: dict[str, Any], trainer: Any) -> _RaySession:
         from gymlab.experiments import units
 
-        size = units.granule(getattr(trainer, "batch_mode", "map"), self.cpus)
-        return _RaySession(self, exp_config, units.split_runs(exp_config["runs"], self.workers, size))
+        mode = getattr(trainer, "batch_mode", "map")
+        return _RaySession(self, exp_config, units.unit_runs(exp_config, mode, self.cpus, self.workers))
 
-    def run_units(self, exp_config: dict[str, Any], work: list[tuple[range, Any]], n: int) -> list[Any]:
-        """Each (runs, carries) of `work` advanced `n` episodes (carries None: initialised), one result
-        per unit in order: host carries (init) or (carries, records). Units go to the actors in turn."""
+    def run_units(self, exp_config: dict[str, Any], work: list[tuple[range, Any]], n: int,
+                  keys: Any = None) -> list[Any]:
+        """Each (runs, carries) of `work` advanced `n` episodes (carries None: initialised, from
+        `keys[runs]` when raw run keys are given), one result per unit in order: host carries (init)
+        or (carries, records). Units go to the actors in turn."""
         ray = self.ray
         self._start_actors(min(len(work), self.workers))
         config_ref = ray.put(exp_config)
         refs = []
         for i, (runs, carries) in enumerate(work):
             actor = self.actors[i % len(self.actors)]
-            refs.append(actor.init.remote(config_ref, list(runs)) if carries is None
-                        else actor.advance.remote(config_ref, carries, n))
+            if carries is not None:
+                refs.append(actor.advance.remote(config_ref, carries, n))
+            elif keys is not None:
+                refs.append(actor.init_keys.remote(config_ref, keys[runs.start:runs.stop]))
+            else:
+                refs.append(actor.init.remote(config_ref, list(runs)))
         try:
             return ray.get(refs)
         except ray.exceptions.RayActorError as e:
@@ -199,6 +208,15 @@ class _RaySession:
         from gymlab.experiments.units import join_runs
 
         return join_runs(self.pool.run_units(self.exp_config, [(r, None) for r in self.unit_runs], 0))
+
+    def init_keys(self, keys: Any) -> Any:
+        """Carries of runs started from the raw keys `keys` (one per run: a sweep's common random numbers)."""
+        import numpy as np
+
+        from gymlab.experiments.units import join_runs
+
+        work = [(r, None) for r in self.unit_runs]
+        return join_runs(self.pool.run_units(self.exp_config, work, 0, keys=np.asarray(keys)))
 
     def advance(self, carries: Any, n: int) -> tuple[Any, dict]:
         from gymlab.experiments.units import join_runs, take_runs

@@ -75,7 +75,7 @@ def run_experiment(
     With `tensorboard` (a folder), every run's scalars are written there after every chunk
     (experiments/tensorboard.py), also for a folder found complete. `backend` is where the runs train
     (units.LocalBackend(), the default, or a ray_backend.RayBackend); the folder and its checkpoints are
-    the same for every backend, so one can resume another's. For sweeps (`sweep.py`, local backend):
+    the same for every backend, so one can resume another's. For sweeps (`sweep.py`, any backend):
     `keys` replace the runs' keys, `hp` ({name: [runs] values}) the carries' numeric hyperparameters, and
     `finish(out, exp_config, trainer, carries, state, boundary, wall, compile_s)` writes the final files
     in place of `_finish`.
@@ -185,6 +185,8 @@ def _with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
     if set(hp) != set(carries.get("hp", {})):
         raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's {sorted(carries.get('hp', {}))}")
     per_run = next(x for x in jax.tree.leaves(carries) if x.ndim == 1)  # placed as the other [runs] arrays
+    if not isinstance(per_run, jax.Array):  # a backend with host (numpy) carries keeps them on the host
+        return dict(carries, hp={k: np.asarray(v, np.float32) for k, v in hp.items()})
     return dict(carries, hp={k: jax.device_put(np.asarray(v, np.float32), per_run.sharding) for k, v in hp.items()})
 
 

@@ -12,6 +12,8 @@ same run keys (common random numbers: run i of every cell starts from `agents.ru
 a cell's folder is bit for bit what `gymlab train` with the cell's values writes. Each compile group
 trains in `DIR/groups/<phase>-g<i>/` with the runner's chunks, checkpoint and resume; when it ends its
 cells are written as normal results folders. The folder layout is in docs/architecture.md (sweeps).
+On a Ray backend (`backend=`) a group's runs go to the workers in units of whole cells (units.unit_runs)
+and the driver writes the same folder, so a sweep started on one backend finishes on the other.
 """
 
 from __future__ import annotations
@@ -37,14 +39,21 @@ SPEC_FILE = "sweep.yaml"
 PHASE_DIRS = {"search": "cells", "confirm": "confirm"}
 
 
-def run_sweep(algo: str, env: str, out: str | Path, *, grid: dict[str, list[Any]] | None = None,
-              random: int = 0, space: dict[str, str] | None = None, preset: str | None = None,
-              config_file: str | Path | None = None, overrides: list[tuple[str, Any]] | dict | None = None,
-              runs: int | None = None, episodes: int | None = None, seed: int | None = None,
-              spec_file: str | Path | None = None, confirm: int = 0, yes: bool = False,
-              progress: bool = True, quiet: bool = False) -> dict[str, Any]:
-    """Resolve, check and run (or resume, or find complete) a sweep in `out`, as `gymlab sweep` does;
-    {"out", "spec", "rows" (DataFrame of sweep.parquet), "ranking"}."""
+def run_sweep(algo: str, env: str, out: str | Path, *, progress: bool = True, quiet: bool = False,
+              backend: Any = None, **request: Any) -> dict[str, Any]:
+    """Resolve (`resolve`'s keywords: grid, random, space, preset, runs, confirm, ...), check and run (or
+    resume, or find complete) a sweep in `out`, as `gymlab sweep` does; {"out", "spec", "rows" (DataFrame
+    of sweep.parquet), "ranking"}. `backend` trains the compile groups (default: this process; see
+    experiments.units.open_backend)."""
+    return execute(resolve(algo, env, **request), out, progress=progress, quiet=quiet, backend=backend)
+
+
+def resolve(algo: str, env: str, *, grid: dict[str, list[Any]] | None = None, random: int = 0,
+            space: dict[str, str] | None = None, preset: str | None = None, config_file: str | Path | None = None,
+            overrides: list[tuple[str, Any]] | dict | None = None, runs: int | None = None,
+            episodes: int | None = None, seed: int | None = None, spec_file: str | Path | None = None,
+            confirm: int = 0, yes: bool = False) -> dict[str, Any]:
+    """The resolved, checked spec of `run_sweep`'s arguments (nothing is run or written)."""
     sets = list(overrides.items()) if isinstance(overrides, dict) else list(overrides or [])
     sets += [(k, v) for k, v in (("runs", runs), ("episodes", episodes), ("seed", seed)) if v is not None]
     request = spec_mod.SweepRequest(
@@ -54,10 +63,11 @@ def run_sweep(algo: str, env: str, out: str | Path, *, grid: dict[str, list[Any]
         confirm=confirm, yes=yes)
     if spec_file is not None:
         request = spec_mod.load_spec_file(spec_file, request)
-    return execute(spec_mod.resolve_spec(request), out, progress=progress, quiet=quiet)
+    return spec_mod.resolve_spec(request)
 
 
-def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet: bool = False) -> dict[str, Any]:
+def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet: bool = False,
+            backend: Any = None) -> dict[str, Any]:
     """Run the resolved `spec` in `out` (one writer: the folder's lock); see `run_sweep`."""
     out = Path(out)
     _check_folder(out, spec)
@@ -66,13 +76,13 @@ def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet:
         if _check_folder(out, spec) == "new":
             _io.write_yaml(out / SPEC_FILE, spec)
         higher = stats.higher_is_better(get_spec(spec["env"]))
-        rows = train_phase(spec, out, "search", spec["cells"], spec["seed"], progress, quiet)
+        rows = train_phase(spec, out, "search", spec["cells"], spec["seed"], progress, quiet, backend)
         ranking = {"metric": "converged_mean", "higher_is_better": higher,
                    "cells": sweep_score.rank_cells(rows, spec["cells"], higher), "confirm": None}
         if spec["confirm"]:
             top = {s["cell"] for s in ranking["cells"][: spec["confirm"]]}
             chosen = [c for c in spec["cells"] if c["name"] in top]
-            confirm_rows = train_phase(spec, out, "confirm", chosen, confirm_seed(spec), progress, quiet)
+            confirm_rows = train_phase(spec, out, "confirm", chosen, confirm_seed(spec), progress, quiet, backend)
             ranking["confirm"] = {"k": spec["confirm"], "seed": confirm_seed(spec),
                                   **sweep_score.confirmation(confirm_rows, chosen, higher)}
             rows = pd.concat([rows, confirm_rows], ignore_index=True)
@@ -100,7 +110,7 @@ def _check_folder(out: Path, spec: dict[str, Any]) -> str:
 
 
 def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[str, Any]], seed: int,
-                progress: bool, quiet: bool) -> pd.DataFrame:
+                progress: bool, quiet: bool, backend: Any = None) -> pd.DataFrame:
     """Train (or resume, or skip when complete) every compile group of `cells`; their sweep.parquet rows."""
     base = spec_mod.spec_base(spec)
     configs = [spec_mod.cell_config(base, c["values"], seed=seed) for c in cells]
@@ -112,7 +122,8 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
         if not all(runner.folder_status(o) == "complete" for o in outs):
             Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
                                f"one program (compile group {g + 1} of {len(groups)})")
-            _train_group(out / "groups" / f"{phase}-g{g}", [configs[i] for i in members], outs, progress, quiet)
+            _train_group(out / "groups" / f"{phase}-g{g}", [configs[i] for i in members], outs, progress, quiet,
+                         backend)
         done += len(members)
     frames = []
     for cell, folder in zip(cells, folders):
@@ -121,8 +132,9 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
     return pd.concat(frames, ignore_index=True)
 
 
-def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], progress: bool, quiet: bool) -> None:
-    """All runs of the cells `configs` (one structure) as one runner experiment in `folder`."""
+def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], progress: bool, quiet: bool,
+                 backend: Any = None) -> None:
+    """All runs of the cells `configs` (one structure) as one runner experiment in `folder`, on `backend`."""
     first, runs = configs[0], configs[0]["runs"]
     # The group's trainer has the Config defaults as numeric values (the carries get the cells'), so
     # every program it compiles, init included, is the same for any values: another sweep of this
@@ -139,7 +151,8 @@ def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], 
     group_config = dict(first, agent=agent, runs=runs * len(configs), cells=[str(o.name) for o in outs],
                         hp={k: [float(x) for x in v[::runs]] for k, v in hp.items()})
     finish = functools.partial(_write_cells, configs, outs)
-    runner.run_experiment(group_config, folder, progress=progress, quiet=quiet, keys=keys, hp=hp, finish=finish)
+    runner.run_experiment(group_config, folder, progress=progress, quiet=quiet, backend=backend, keys=keys, hp=hp,
+                          finish=finish)
 
 
 def _write_cells(configs: list[dict[str, Any]], outs: list[Path], folder: Path, group_config: dict, trainer: Any,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -47,6 +48,20 @@ def split_runs(runs: int, units: int, size: int) -> list[range]:
     units = max(1, min(units, granules))
     bounds = [min(runs, size * (granules * u // units)) for u in range(units + 1)]
     return [range(a, b) for a, b in zip(bounds, bounds[1:]) if b > a]
+
+
+def unit_runs(exp_config: dict[str, Any], batch_mode: str, devices: int, units: int) -> list[range]:
+    """The runs of `exp_config` split into at most `units` work units of whole granules; a sweep's
+    compile group (a config with "cells") in units of whole cells too, unless that leaves fewer units."""
+    size = granule(batch_mode, devices)
+    plain = split_runs(exp_config["runs"], units, size)
+    cells = len(exp_config.get("cells") or ())
+    if cells:
+        whole = math.lcm(size, exp_config["runs"] // cells)
+        by_cells = split_runs(exp_config["runs"], units, whole)
+        if len(by_cells) >= len(plain):
+            return by_cells
+    return plain
 
 
 def take_runs(tree: Any, runs: range) -> Any:
@@ -86,6 +101,12 @@ class UnitProgram:
         import jax
 
         return jax.device_get(self.batch(exp_config).init(backend.run_keys(exp_config["seed"], list(runs))))
+
+    def init_keys(self, exp_config: dict[str, Any], keys: np.ndarray) -> Any:
+        """Host carries of runs that start from the raw keys `keys` (a sweep's: common random numbers)."""
+        import jax
+
+        return jax.device_get(self.batch(exp_config).init(keys))
 
     def advance(self, exp_config: dict[str, Any], carries: Any, n: int) -> tuple[Any, dict[str, np.ndarray]]:
         """The next `n` episodes of the runs whose host carries are `carries`: host (carries, records)."""

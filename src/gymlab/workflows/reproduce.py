@@ -148,7 +148,7 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
         if not quiet:
             print(f"[search {i}/{len(sweeps)}] {spec['algo']} on {spec['env']} ({folder}): {len(spec['cells'])} "
                   f"cells x {spec['runs']} runs x {spec['episodes']} episodes", flush=True)
-        sweep_mod.execute(spec, out / folder, progress=not quiet, quiet=quiet)
+        sweep_mod.execute(spec, out / folder, progress=not quiet, quiet=quiet, backend=backend)
     study_dirs = [out / f for f, _, label in items if label is None]
     ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
     command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None

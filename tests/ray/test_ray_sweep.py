@@ -1,0 +1,86 @@
+"""`gymlab sweep --backend ray` on a real local Ray (in a loopback-only network namespace): the same bits as
+the local backend, a sweep started locally and killed finished on Ray, workers killed mid-unit, an
+unreachable cluster."""
+
+from __future__ import annotations
+
+import subprocess
+
+import pandas as pd
+import pytest
+
+from exp_helpers import assert_same_results
+from ray_helpers import (CLI, SWEEPS, env, killed_locally, netns_command, require_netns, scenario, shared_report,
+                         sweep_args)
+
+
+def cell_names(name: str) -> list[str]:
+    (key, values), = SWEEPS[name][1].items()
+    return [f"{key}={float(v):.6g}" for v in values]
+
+
+def assert_same_sweep(a, b, name: str) -> None:
+    """Two sweep folders of SWEEPS[name] hold the same bits: every cell, sweep.parquet, ranking.json."""
+    for cell in cell_names(name):
+        assert_same_results(a / "cells" / cell, b / "cells" / cell)
+    pd.testing.assert_frame_equal(pd.read_parquet(a / "sweep.parquet"), pd.read_parquet(b / "sweep.parquet"))
+    assert (a / "ranking.json").read_text() == (b / "ranking.json").read_text()
+
+
+@pytest.fixture(scope="module")
+def sweep_root(tmp_path_factory):
+    """Local sweeps, the same sweeps on Ray, and a sweep started locally (CLI), SIGKILLed after two
+    chunks and finished on Ray."""
+
+    def make(root):
+        partial = root / "partial-sweep"
+        held = killed_locally([*sweep_args("reinforce"), "--out", partial], partial / "groups" / "search-g0", 4,
+                              GYMLAB_TEST_MODE="gated", GYMLAB_TEST_GATE=str(root / "never-opened"))
+        assert held == 4, "the local sweep was not held after two chunks"
+        return scenario("sweep", root)
+
+    return shared_report(tmp_path_factory, "ray-sweep", make)
+
+
+@pytest.mark.parametrize("name", ["dqn", "reinforce"])
+def test_a_sweep_on_ray_equals_the_local_backend_bit_for_bit(sweep_root, name):
+    root, report = sweep_root
+    assert [w["devices"] for w in report["workers"]] == [2, 2]  # the local backend's layout
+    sets = dict(s.split("=") for s in SWEEPS[name][2])
+    runs, episodes = int(sets["runs"]), int(sets["episodes"])
+    init, *chunks = report["units"][name]
+    # units of whole cells over both workers: DQN 3 cells as 1 + 2, REINFORCE 2 cells as 1 + 1
+    assert init == {"dqn": [[0, 2], [2, 6]], "reinforce": [[0, 10], [10, 20]]}[name]
+    assert all(c == init for c in chunks) and len(chunks) == episodes // 2  # chunks of 2 episodes
+    assert all((b - a) % runs == 0 for a, b in init)
+    assert_same_sweep(root / f"local-sweep-{name}", root / f"ray-sweep-{name}", name)
+    assert not (root / f"ray-sweep-{name}" / "groups" / "search-g0" / "checkpoint").exists()
+
+
+def test_a_sweep_started_locally_and_killed_finishes_on_ray_bit_identical(sweep_root):
+    root, report = sweep_root
+    assert report["resumed_from"] == 4
+    assert len(report["resumed_units"]) == 2  # the init, then one chunk (episodes 4-5) on Ray
+    assert_same_sweep(root / "local-sweep-reinforce", root / "partial-sweep", "reinforce")
+
+
+def test_workers_killed_mid_unit_of_a_sweep_are_retried_and_nothing_is_lost_or_duplicated(tmp_path):
+    """One worker stopped by ray.kill, the other by SIGKILL of its process, both inside a unit."""
+    require_netns()
+    seen = scenario("sweep-kill", tmp_path, GYMLAB_CACHE_DIR=str(tmp_path / "empty-compile-cache"))
+    assert seen["saved"] == 3 and not seen["complete"]  # killed while the second (last) chunk was running
+    assert all(a != b for a, b in zip(seen["pids"], seen["pids_after"]))  # both actors were restarted
+    for cell in cell_names("kill"):
+        records = pd.read_parquet(tmp_path / "killed" / "cells" / cell / "records.parquet")
+        assert len(records) == 2 * 5 and not records.duplicated(["run", "episode"]).any()
+    assert_same_sweep(tmp_path / "uninterrupted", tmp_path / "killed", "kill")
+
+
+def test_a_sweep_on_an_unreachable_cluster_gives_one_line_and_exit_2(tmp_path):
+    require_netns()
+    args = [*sweep_args("dqn"), "--backend", "ray", "--address", "127.0.0.1:9", "--out", tmp_path / "never"]
+    proc = subprocess.run(netns_command([*CLI, *args]), env=env(), capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: cannot reach the Ray cluster at 127.0.0.1:9")
+    assert not (tmp_path / "never").exists()
