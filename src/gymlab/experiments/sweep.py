@@ -110,8 +110,9 @@ def _check_folder(out: Path, spec: dict[str, Any]) -> str:
 
 
 def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[str, Any]], seed: int,
-                progress: bool, quiet: bool, backend: Any = None) -> pd.DataFrame:
-    """Train (or resume, or skip when complete) every compile group of `cells`; their sweep.parquet rows."""
+                progress: bool, quiet: bool, where: Any = None) -> pd.DataFrame:
+    """Train (or resume, or skip when complete) every compile group of `cells` on the backend `where` (None:
+    this process); their sweep.parquet rows."""
     base = spec_mod.spec_base(spec)
     configs = [spec_mod.cell_config(base, c["values"], seed=seed) for c in cells]
     folders = [out / PHASE_DIRS[phase] / c["name"] for c in cells]
@@ -123,7 +124,7 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
             Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
                                f"one program (compile group {g + 1} of {len(groups)})")
             _train_group(out / "groups" / f"{phase}-g{g}", [configs[i] for i in members], outs, progress, quiet,
-                         backend)
+                         where)
         done += len(members)
     frames = []
     for cell, folder in zip(cells, folders):
@@ -133,8 +134,9 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
 
 
 def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], progress: bool, quiet: bool,
-                 backend: Any = None) -> None:
-    """All runs of the cells `configs` (one structure) as one runner experiment in `folder`, on `backend`."""
+                 where: Any = None) -> None:
+    """All runs of the cells `configs` (one structure) as one runner experiment in `folder`, on the backend
+    `where` (None: this process)."""
     first, runs = configs[0], configs[0]["runs"]
     # The group's trainer has the Config defaults as numeric values (the carries get the cells'), so
     # every program it compiles, init included, is the same for any values: another sweep of this
@@ -151,7 +153,7 @@ def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], 
     group_config = dict(first, agent=agent, runs=runs * len(configs), cells=[str(o.name) for o in outs],
                         hp={k: [float(x) for x in v[::runs]] for k, v in hp.items()})
     finish = functools.partial(_write_cells, configs, outs)
-    runner.run_experiment(group_config, folder, progress=progress, quiet=quiet, backend=backend, keys=keys, hp=hp,
+    runner.run_experiment(group_config, folder, progress=progress, quiet=quiet, backend=where, keys=keys, hp=hp,
                           finish=finish)
 
 
