@@ -6,8 +6,8 @@
 Re-executes itself inside a private network namespace holding only loopback (`unshare -n`, as root),
 so Ray binds 127.0.0.1 and nothing leaves the machine. In one process: the case on the local backend
 (2 host devices) and on a local Ray with 2 single-CPU workers, first once each to compile, then REPS
-times each, interleaved; the best of each is compared (the local one's loading from the on-disk
-compile cache is taken out). Ray start-up (instance + actors) and the first runs are reported apart.
+times each, interleaved; the best of each is compared (the driver's loading of programs from the on-disk
+compile cache is taken out of both). Ray start-up (instance + actors) and the first runs are reported apart.
 Cases: `train`, one experiment of RUNS runs (one unit of RUNS/2 runs per worker); `sweep`, a grid of
 CELLS learning rates x RUNS runs per cell (one compile group; units of whole cells).
 Prints the wall-time ratio Ray / local, the per-unit cost, and how the 1-device workers' results
@@ -80,7 +80,8 @@ def make_case(args):
     from gymlab.experiments.sweep import run_sweep
 
     overrides = [("runs", str(args.runs)), ("episodes", str(args.episodes)), ("chunk_episodes", str(args.chunk))]
-    what = f"{args.algo} {args.env} ({args.preset}), {args.runs} runs x {args.episodes} episodes, chunks of {args.chunk}"
+    what = (f"{args.algo} {args.env} ({args.preset}), {args.runs} runs x {args.episodes} episodes, "
+            f"chunks of {args.chunk}")
     if args.case == "train":
         cfg = resolve_config(args.algo, args.env, preset=args.preset, overrides=overrides)
         return what, lambda out, backend=None: run_experiment(cfg, out, progress=False, quiet=True,
@@ -123,9 +124,9 @@ def main() -> None:
     try:
         timings: dict[str, list[float]] = {"local": [], "ray": []}
 
-        def local_run(name: str) -> float:  # wall time without loading the program from the compile cache
-            start = time.perf_counter()
-            train(tmp / name)
+        def timed(name: str, backend=None) -> float:  # wall time without the driver's compiling or loading
+            start = time.perf_counter()  # programs from the compile cache (a worker keeps its programs)
+            train(tmp / name, backend)
             wall = time.perf_counter() - start
             return wall - json.loads((folders(tmp / name)[0] / "metadata.json").read_text())["compile_time_s"]
 
@@ -141,15 +142,10 @@ def main() -> None:
 
             backend.run_units = logged
 
-            def ray_run(name: str) -> float:
-                start = time.perf_counter()
-                train(tmp / name, backend)
-                return time.perf_counter() - start
-
-            timings["local_first_s"], timings["ray_first_s"] = local_run("local-0"), ray_run("ray-0")
+            timings["local_first_s"], timings["ray_first_s"] = timed("local-0"), timed("ray-0", backend)
             for rep in range(1, args.reps + 1):  # interleaved, so other load hits both alike
-                timings["local"].append(local_run(f"local-{rep}"))
-                timings["ray"].append(ray_run(f"ray-{rep}"))
+                timings["local"].append(timed(f"local-{rep}"))
+                timings["ray"].append(timed(f"ray-{rep}", backend))
         local, ray_wall = min(timings["local"]), min(timings["ray"])
         steps = sum(int(results.load(f).records["length"].sum()) for f in folders(tmp / "ray-1"))
         pairs = zip(folders(tmp / "local-1"), folders(tmp / "ray-1"))

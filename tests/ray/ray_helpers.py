@@ -9,6 +9,7 @@ import functools
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -29,6 +30,7 @@ SWEEPS = {
     "reinforce": ("reinforce", {"lr_policy": ["1e-3", "4e-3"]}, ["hidden=16", "runs=10", "episodes=6",
                                                                   "chunk_episodes=2"]),
     "kill": ("dqn", {"lr": ["1e-3", "3e-4"]}, [*_DQN, "episodes=5", "chunk_episodes=3"]),
+    "interrupt": ("dqn", {"lr": ["1e-3", "3e-4"]}, [*_DQN, "episodes=60", "chunk_episodes=3"]),
 }
 
 
@@ -127,6 +129,26 @@ def killed_locally(args: list, folder: Path, episodes: int, timeout: float = 240
     proc.kill()
     proc.wait()
     return episodes_saved(folder)
+
+
+def interrupted_on_ray(args: list, saved_in: Path, episodes: int) -> str:
+    """`gymlab args --backend ray` (CLI, in a namespace) sent SIGINT once `saved_in`'s checkpoint holds
+    `episodes` episodes; asserts it exits 130 and leaves none of the processes it started; its stderr."""
+    driver = subprocess.Popen(netns_command([*CLI, *args, "--backend", "ray", "--num-cpus-per-unit", "2"]),
+                              env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while episodes_saved(saved_in) < episodes and driver.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    ray_processes = descendants(driver.pid)  # Ray's own processes and gymlab's worker
+    driver.send_signal(signal.SIGINT)
+    _, err = driver.communicate(timeout=120)
+    assert driver.returncode == 130, err
+    assert "interrupted after" in err and len(ray_processes) >= 3
+    deadline = time.monotonic() + 30
+    while any(alive(p) for p in ray_processes) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not [p for p in ray_processes if alive(p)]
+    return err
 
 
 @contextlib.contextmanager

@@ -3,18 +3,14 @@ resume across backends, workers killed mid-unit, Ctrl-C on the driver, an unreac
 
 from __future__ import annotations
 
-import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import pandas as pd
 import pytest
 
 from exp_helpers import assert_same_results
-from ray_helpers import (CLI, alive, descendants, env, episodes_saved, killed_locally, netns_command, read_json,
+from ray_helpers import (CLI, env, episodes_saved, interrupted_on_ray, killed_locally, netns_command, read_json,
                          require_netns, scenario, shared_report)
 
 TRAIN_RF = ["train", "reinforce", "CartPole-v0", "--runs", "20", "--episodes", "6", "--set", "chunk_episodes=2",
@@ -66,22 +62,8 @@ def test_ctrl_c_on_the_driver_saves_the_finished_chunks_and_leaves_no_ray_proces
     """Then the folder is finished on the local backend: the same bits as the uninterrupted local run."""
     root, _ = same_root
     out = root / "interrupted-dqn"
-    driver = subprocess.Popen(netns_command([*CLI, *TRAIN_DQN, "--out", out, "--backend", "ray",
-                                             "--num-cpus-per-unit", "2"]),
-                              env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 240
-    while episodes_saved(out) < 3 and driver.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    ray_processes = descendants(driver.pid)  # Ray's own processes and gymlab's worker
-    driver.send_signal(signal.SIGINT)
-    _, err = driver.communicate(timeout=120)
-    assert driver.returncode == 130, err
-    assert "interrupted after" in err and len(ray_processes) >= 3
+    interrupted_on_ray([*TRAIN_DQN, "--out", out], out, 3)
     assert read_json(out / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(out) < 60
-    deadline = time.monotonic() + 30
-    while any(alive(p) for p in ray_processes) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert not [p for p in ray_processes if alive(p)]
     done = subprocess.run([*CLI, *TRAIN_DQN, "--out", out], env=env(), capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert_same_results(root / "local-dqn", out)

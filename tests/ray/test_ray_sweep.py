@@ -1,6 +1,6 @@
 """`gymlab sweep --backend ray` on a real local Ray (in a loopback-only network namespace): the same bits as
-the local backend, a sweep started locally and killed finished on Ray, workers killed mid-unit, an
-unreachable cluster."""
+the local backend, a sweep started locally and killed finished on Ray, workers killed mid-unit,
+Ctrl-C on the driver, an unreachable cluster."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pandas as pd
 import pytest
 
 from exp_helpers import assert_same_results
-from ray_helpers import (CLI, SWEEPS, env, killed_locally, netns_command, require_netns, scenario, shared_report,
-                         sweep_args)
+from ray_helpers import (CLI, SWEEPS, env, episodes_saved, interrupted_on_ray, killed_locally, netns_command,
+                         read_json, require_netns, scenario, shared_report, sweep_args)
 
 
 def cell_names(name: str) -> list[str]:
@@ -74,6 +74,21 @@ def test_workers_killed_mid_unit_of_a_sweep_are_retried_and_nothing_is_lost_or_d
         records = pd.read_parquet(tmp_path / "killed" / "cells" / cell / "records.parquet")
         assert len(records) == 2 * 5 and not records.duplicated(["run", "episode"]).any()
     assert_same_sweep(tmp_path / "uninterrupted", tmp_path / "killed", "kill")
+
+
+def test_ctrl_c_on_a_ray_sweep_saves_the_finished_chunks_and_the_local_backend_finishes_it(tmp_path):
+    """`gymlab sweep --backend ray` interrupted, then finished locally: the bits of an uninterrupted local sweep."""
+    require_netns()
+    out, reference = tmp_path / "interrupted", tmp_path / "reference"
+    group = out / "groups" / "search-g0"
+    interrupted_on_ray([*sweep_args("interrupt"), "--out", out], group, 3)
+    assert read_json(group / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(group) < 60
+    assert not (out / "cells").exists()
+    for folder in (out, reference):
+        done = subprocess.run([*CLI, *sweep_args("interrupt"), "--out", folder], env=env(), capture_output=True,
+                              text=True)
+        assert done.returncode == 0, done.stderr
+    assert_same_sweep(reference, out, "interrupt")
 
 
 def test_a_sweep_on_an_unreachable_cluster_gives_one_line_and_exit_2(tmp_path):
