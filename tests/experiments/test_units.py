@@ -23,6 +23,22 @@ def test_granules_hold_whole_vmap_groups_per_device():
     assert units.granule("vmap", 2) == 2 * VMAP_GROUP and units.granule("map", 2) == 2
 
 
+@pytest.mark.parametrize("cells,per_cell,mode,devices,workers,expected", [
+    (4, 5, "map", 1, 2, [[0, 10], [10, 20]]),  # 2 whole cells per unit
+    (3, 2, "map", 2, 2, [[0, 2], [2, 6]]),  # 1 + 2 cells
+    (2, 10, "vmap", 2, 2, [[0, 10], [10, 20]]),  # a cell is one vmap group per device
+    (2, 2, "vmap", 2, 2, [[0, 4]]),  # one granule (10 runs) holds every run: one unit
+    (2, 3, "map", 1, 4, [[0, 1], [1, 3], [3, 4], [4, 6]]),  # whole cells would leave 2 units of 4 workers
+])
+def test_a_sweep_group_is_split_into_units_of_whole_cells_unless_that_leaves_fewer(cells, per_cell, mode, devices,
+                                                                                     workers, expected):
+    group = {"runs": cells * per_cell, "cells": [f"c{i}" for i in range(cells)]}
+    split = units.unit_runs(group, mode, devices, workers)
+    assert [[r.start, r.stop] for r in split] == expected
+    whole_cells = all(len(r) % per_cell == 0 for r in split)
+    assert whole_cells or split == units.unit_runs({"runs": cells * per_cell}, mode, devices, workers)
+
+
 def test_the_compile_group_ignores_runs_episodes_and_seed():
     from gymlab.experiments.config import resolve_config
 

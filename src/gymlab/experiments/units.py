@@ -5,7 +5,8 @@ program, the runs are run indices of the experiment, run i starting from `run_ke
 advances its runs by one chunk of episodes and hands back their carries and records; since runs are
 independent and a run's bits depend on (seed, i) and the chunking only, any split of the runs into
 units gives the local runner's bits on the same device layout (REINFORCE's runs are vmapped in
-groups of `VMAP_GROUP`, so units hold whole groups).
+groups of `VMAP_GROUP`, so units hold whole groups). A sweep's compile group is one experiment whose
+runs are its cells' runs (given keys and per-run hyperparameters); its units hold whole cells.
 
 The runner asks a backend for a session per experiment: `session.init()` gives the carries of all
 runs, `session.advance(carries, n)` the next n episodes of every run (carries, records with a leading
