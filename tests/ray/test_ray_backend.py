@@ -3,19 +3,15 @@ resume across backends, workers killed mid-unit, Ctrl-C on the driver, an unreac
 
 from __future__ import annotations
 
-import json
-import os
-import signal
 import subprocess
 import sys
-import time
 
 import pandas as pd
 import pytest
 
 from exp_helpers import assert_same_results
-from ray_helpers import (CLI, alive, descendants, env, episodes_saved, exclusive, netns_command, read_json,
-                         require_netns, scenario)
+from ray_helpers import (CLI, env, episodes_saved, interrupted_on_ray, killed_locally, netns_command, read_json,
+                         require_netns, scenario, shared_report)
 
 TRAIN_RF = ["train", "reinforce", "CartPole-v0", "--runs", "20", "--episodes", "6", "--set", "chunk_episodes=2",
             "--quiet"]
@@ -24,24 +20,15 @@ TRAIN_DQN = ["train", "dqn", "CartPole-v0", "--runs", "4", "--episodes", "60", "
 
 @pytest.fixture(scope="module")
 def same_root(tmp_path_factory):
-    """Local references, Ray runs of the same experiments, and a local run killed then finished on Ray:
-    made once per test session (pytest-xdist workers share it, under a lock)."""
-    require_netns()
-    base = tmp_path_factory.getbasetemp()
-    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "ray-same"
-    with exclusive(root.with_suffix(".lock")):
-        if not (root / "report.json").exists():
-            partial = root / "partial-reinforce"
-            proc = subprocess.Popen([*CLI, *TRAIN_RF, "--out", partial], env=env(GYMLAB_TEST_MODE="slow"),
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-            deadline = time.monotonic() + 240
-            while episodes_saved(partial) < 2 and proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.02)
-            proc.kill()
-            proc.wait()
-            assert 2 <= episodes_saved(partial) < 6, "the local run was not killed part-way"
-            (root / "report.json").write_text(json.dumps(scenario("same", root)))
-    return root, read_json(root / "report.json")
+    """Local references, Ray runs of the same experiments, and a local run killed then finished on Ray."""
+
+    def make(root):
+        partial = root / "partial-reinforce"
+        held = killed_locally([*TRAIN_RF, "--out", partial], partial, 2, GYMLAB_TEST_MODE="slow")
+        assert 2 <= held < 6, "the local run was not killed part-way"
+        return scenario("same", root)
+
+    return shared_report(tmp_path_factory, "ray-same", make)
 
 
 @pytest.mark.parametrize("algo", ["reinforce", "dqn"])
@@ -75,22 +62,8 @@ def test_ctrl_c_on_the_driver_saves_the_finished_chunks_and_leaves_no_ray_proces
     """Then the folder is finished on the local backend: the same bits as the uninterrupted local run."""
     root, _ = same_root
     out = root / "interrupted-dqn"
-    driver = subprocess.Popen(netns_command([*CLI, *TRAIN_DQN, "--out", out, "--backend", "ray",
-                                             "--num-cpus-per-unit", "2"]),
-                              env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 240
-    while episodes_saved(out) < 3 and driver.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.01)
-    ray_processes = descendants(driver.pid)  # Ray's own processes and gymlab's worker
-    driver.send_signal(signal.SIGINT)
-    _, err = driver.communicate(timeout=120)
-    assert driver.returncode == 130, err
-    assert "interrupted after" in err and len(ray_processes) >= 3
+    interrupted_on_ray([*TRAIN_DQN, "--out", out], out, 3)
     assert read_json(out / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(out) < 60
-    deadline = time.monotonic() + 30
-    while any(alive(p) for p in ray_processes) and time.monotonic() < deadline:
-        time.sleep(0.2)
-    assert not [p for p in ray_processes if alive(p)]
     done = subprocess.run([*CLI, *TRAIN_DQN, "--out", out], env=env(), capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert_same_results(root / "local-dqn", out)
