@@ -15,7 +15,7 @@ import torch
 from gymlab.agents import dqn, networks
 from gymlab.experiments.presets import get_preset
 from gymlab.reference import dqn as ref_dqn
-from parity_helpers import max_abs_diff, torch_net_like
+from parity_helpers import as_dtype, max_abs_diff, torch_net_like
 
 UPDATES = 200
 TOL = 1e-5
@@ -29,17 +29,17 @@ BATCH = 32
 CLIPS = [("value", 100.0), ("value", 0.02), ("norm", 0.5), ("none", 1.0)]
 
 
-def batches(rng: np.random.Generator, obs_dim: int, num_actions: int, batch_size: int):
+def batches(rng: np.random.Generator, obs_dim: int, num_actions: int, batch_size: int, dtype=np.float32):
     """Mini-batches of random transitions; the first 5 have 30x the reward scale (large early gradients:
     where torch's AMSGrad and optax's part ways)."""
     for i in range(UPDATES):
         scale = 30.0 if i < 5 else 1.0
         terminated = rng.random(batch_size) < 0.1
         yield {
-            "obs": rng.normal(size=(batch_size, obs_dim)).astype(np.float32),
+            "obs": rng.normal(size=(batch_size, obs_dim)).astype(dtype),
             "action": rng.integers(0, num_actions, batch_size).astype(np.int32),
-            "reward": (scale * rng.normal(size=batch_size)).astype(np.float32),
-            "next_obs": rng.normal(size=(batch_size, obs_dim)).astype(np.float32),
+            "reward": (scale * rng.normal(size=batch_size)).astype(dtype),
+            "next_obs": rng.normal(size=(batch_size, obs_dim)).astype(dtype),
             "terminated": terminated,
             "truncated": ~terminated & (rng.random(batch_size) < 0.05),
         }
@@ -52,23 +52,25 @@ def as_transitions(batch: dict) -> list:
         state = torch.as_tensor(batch["obs"][i]).unsqueeze(0)
         nxt = None if batch["terminated"][i] else torch.as_tensor(batch["next_obs"][i]).unsqueeze(0)
         action = torch.tensor([[int(batch["action"][i])]], dtype=torch.long)
-        out.append(ref_dqn.Transition(state, action, nxt, torch.tensor([float(batch["reward"][i])])))
+        out.append(ref_dqn.Transition(state, action, nxt, torch.as_tensor(batch["reward"][i:i + 1])))
     return out
 
 
-def run_both(config: dqn.Config, env_id: str, seed: int = 0) -> tuple[float, float]:
-    """Largest parameter difference (online, target) after UPDATES updates of both on the same batches."""
+def run_both(config: dqn.Config, env_id: str, seed: int = 0, dtype=np.float32) -> tuple[float, float]:
+    """Largest parameter difference (online, target) after UPDATES updates of both on the same batches;
+    float64 (`dtype`, under jax.enable_x64) for weights, batches and hyperparameters on both sides."""
     trainer = dqn.DQNTrainer(config, env_id)
-    online = networks.mlp_init(jax.random.PRNGKey(seed), trainer.sizes)
+    online = as_dtype(networks.mlp_init(jax.random.PRNGKey(seed), trainer.sizes), dtype)
+    hp = {k: np.asarray(getattr(config, k, v), dtype) for k, v in trainer.hp_values().items()}
     # what update() reads of a carry (a whole trainer.init would also build the replay memory)
     carry = {"online": online, "target": online, "opt_state": trainer.optimizer.init(online),
-             "cum_steps": jnp.zeros((), jnp.int32), "hp": trainer.hp_values()}
+             "cum_steps": jnp.zeros((), jnp.int32), "hp": hp}
     agent = ref_dqn.Agent(config, trainer.obs_dim, trainer.num_actions)
     agent.policy_net = torch_net_like(carry["online"])
     agent.target_net = torch_net_like(carry["online"])
     agent.optimizer = ref_dqn.make_optimizer(config, agent.policy_net.parameters())
     update = jax.jit(trainer.update)
-    for batch in batches(np.random.default_rng(seed), trainer.obs_dim, trainer.num_actions, config.batch_size):
+    for batch in batches(np.random.default_rng(seed), trainer.obs_dim, trainer.num_actions, config.batch_size, dtype):
         carry, loss = update(carry, jax.tree.map(jnp.asarray, batch))
         ref_loss = agent.optimize_batch(as_transitions(batch))
         agent.soft_update()

@@ -14,7 +14,7 @@ import pytest
 from gymlab.agents import networks, reinforce
 from gymlab.experiments.presets import get_preset
 from gymlab.reference import reinforce as ref_reinforce
-from parity_helpers import max_abs_diff, torch_net_like
+from parity_helpers import as_dtype, max_abs_diff, torch_net_like
 
 UPDATES = 200
 TOL = 1e-5
@@ -24,14 +24,15 @@ TOL = 1e-5
 MAX_LENGTH = 40
 
 
-def episodes(rng: np.random.Generator, obs_dim: int, num_actions: int, reward: float):
+def episodes(rng: np.random.Generator, obs_dim: int, num_actions: int, reward: float, max_length: int = MAX_LENGTH,
+             dtype=np.float32):
     """Random episodes of random lengths (the first 5 short and with 10x rewards: large early gradients)."""
     for i in range(UPDATES):
-        length = int(rng.integers(5, 20)) if i < 5 else int(rng.integers(5, MAX_LENGTH + 1))
+        length = int(rng.integers(5, 20)) if i < 5 else int(rng.integers(5, max_length + 1))
         scale = 10.0 if i < 5 else 1.0
-        yield (rng.normal(size=(length, obs_dim)).astype(np.float32),
+        yield (rng.normal(size=(length, obs_dim)).astype(dtype),
                rng.integers(0, num_actions, length).astype(np.int32),
-               np.full(length, scale * reward, np.float32))
+               np.full(length, scale * reward, dtype))
 
 
 def padded(obs, action, reward, max_steps: int):
@@ -41,20 +42,24 @@ def padded(obs, action, reward, max_steps: int):
             jnp.asarray(np.pad(reward, (0, pad))), jnp.asarray(np.arange(max_steps) < len(action)))
 
 
-def run_both(config: reinforce.Config, env_id: str, reward: float, seed: int = 0) -> float:
-    """Largest parameter difference of both networks after UPDATES updates on the same episodes."""
+def run_both(config: reinforce.Config, env_id: str, reward: float, seed: int = 0, max_length: int = MAX_LENGTH,
+             dtype=np.float32) -> float:
+    """Largest parameter difference of both networks after UPDATES updates on the same episodes of up to
+    `max_length` steps; float64 (`dtype`, under jax.enable_x64) for weights, episodes and hyperparameters."""
     trainer = reinforce.ReinforceTrainer(config, env_id)
     kp, kv = jax.random.split(jax.random.PRNGKey(seed))
-    policy, value = networks.mlp_init(kp, trainer.policy_sizes), networks.mlp_init(kv, trainer.value_sizes)
+    policy = as_dtype(networks.mlp_init(kp, trainer.policy_sizes), dtype)
+    value = as_dtype(networks.mlp_init(kv, trainer.value_sizes), dtype)
+    hp = {k: np.asarray(getattr(config, k, v), dtype) for k, v in trainer.hp_values().items()}
     carry = {"policy": policy, "value": value, "opt_policy": trainer.opt_policy.init(policy),
-             "opt_value": trainer.opt_value.init(value), "finite": jnp.array(True), "hp": trainer.hp_values()}
+             "opt_value": trainer.opt_value.init(value), "finite": jnp.array(True), "hp": hp}
     agent = ref_reinforce.Agent(config, trainer.obs_dim, trainer.num_actions)
     agent.policy, agent.value = torch_net_like(policy), torch_net_like(value)
     agent.opt_policy = type(agent.opt_policy)(agent.policy.parameters(), lr=config.lr_policy)
     agent.opt_value = type(agent.opt_value)(agent.value.parameters(), lr=config.lr_value)
     update = jax.jit(trainer.update)
     rng = np.random.default_rng(seed)
-    for obs, action, rew in episodes(rng, trainer.obs_dim, trainer.num_actions, reward):
+    for obs, action, rew in episodes(rng, trainer.obs_dim, trainer.num_actions, reward, max_length, dtype):
         carry, loss, _ = update(carry, padded(obs, action, rew, trainer.max_steps))
         ref_loss, _ = agent.update(obs, action, rew)
         assert abs(float(loss) - ref_loss) <= 1e-3 * max(1.0, abs(ref_loss))

@@ -40,15 +40,20 @@ def linear_lr(lr: Scalar, lr_end: Scalar, decay_updates: Scalar) -> Callable[[ja
     line) gives when stepped once after every optimizer.step()."""
 
     def schedule(count):
-        n = jnp.asarray(decay_updates, jnp.float32)
+        n = jnp.asarray(decay_updates, _float())
         frac = jnp.where(n > 0, jnp.minimum(count / jnp.maximum(n, 1.0), 1.0), 0.0)
         return lr + frac * (lr_end - lr)
 
     return schedule
 
 
+def _float():
+    """JAX's default float: float32, float64 under `jax.enable_x64` (the float64 parity tests)."""
+    return jax.dtypes.canonicalize_dtype(jnp.float64)
+
+
 def _lr_at(lr: LearningRate, count: jax.Array) -> jax.Array:
-    return jnp.asarray(lr(count) if callable(lr) else lr, jnp.float32)
+    return jnp.asarray(lr(count) if callable(lr) else lr, _float())
 
 
 def _stored(x: jax.Array, zero: jax.Array) -> jax.Array:
@@ -86,7 +91,7 @@ def adam(
     def update(grads, state, params):
         lr_t = _lr_at(lr, state.count)
         count = state.count + 1
-        t = count.astype(jnp.float32)
+        t = count.astype(_float())
         step_size = lr_t / (1 - b1**t)
         bc2_sqrt = jnp.sqrt(1 - b2**t)
         if not decoupled:

@@ -98,7 +98,7 @@ class Agent:
         action_batch = torch.cat(batch.action)
         reward_batch = torch.cat(batch.reward)
         state_action_values = self.policy_net(state_batch).gather(1, action_batch)
-        next_state_values = torch.zeros(len(transitions))
+        next_state_values = torch.zeros(len(transitions), dtype=state_action_values.dtype)  # float64 nets too
         with torch.no_grad():
             if non_final_mask.any():  # the tutorial's torch.cat fails on a batch of final states only
                 non_final_next_states = torch.cat([s for s in batch.next_state if s is not None])

@@ -25,10 +25,11 @@ def check_supported(config) -> None:
 
 
 def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
-    """G_t = R_{t+1} + gamma G_{t+1}, in float32 as gymlab computes it."""
-    g, out, gamma = np.float32(0.0), np.zeros(len(rewards), np.float32), np.float32(gamma)
+    """G_t = R_{t+1} + gamma G_{t+1}, in float32 as gymlab computes it (float64 for float64 rewards)."""
+    dtype = np.result_type(np.asarray(rewards).dtype, np.float32)
+    g, out, gamma = dtype.type(0.0), np.zeros(len(rewards), dtype), dtype.type(gamma)
     for t in range(len(rewards) - 1, -1, -1):
-        g = np.float32(rewards[t]) + gamma * g
+        g = dtype.type(rewards[t]) + gamma * g
         out[t] = g
     return out
 
@@ -53,14 +54,15 @@ class Agent:
     def update(self, obs: np.ndarray, actions: np.ndarray, rewards: np.ndarray) -> tuple[float, float]:
         """One step of both networks on one episode (obs [T, d], actions [T], rewards [T]): (loss, mean v)."""
         c = self.config
-        obs_t = torch.as_tensor(np.asarray(obs, np.float32))
-        returns = torch.as_tensor(discounted_returns(rewards, c.gamma))
+        dtype = next(self.value.parameters()).dtype  # float32; float64 in the float64 parity tests
+        obs_t = torch.as_tensor(np.asarray(obs)).to(dtype)
+        returns = torch.as_tensor(discounted_returns(rewards, c.gamma)).to(dtype)
         v = self.value(obs_t)[:, 0]
         delta = returns - v
         log_pi = F.log_softmax(self.policy(obs_t), dim=1)
         log_prob = log_pi.gather(1, torch.as_tensor(actions, dtype=torch.long)[:, None])[:, 0]
-        t = torch.arange(len(rewards), dtype=torch.float32)
-        weight = torch.tensor(c.gamma, dtype=torch.float32) ** t if c.discount_policy_gradient else torch.ones_like(t)
+        t = torch.arange(len(rewards), dtype=dtype)
+        weight = torch.tensor(c.gamma, dtype=dtype) ** t if c.discount_policy_gradient else torch.ones_like(t)
         policy_loss = -(weight * delta.detach() * log_prob).sum()
         value_loss = 0.5 * (delta**2).sum()
         loss = policy_loss + value_loss

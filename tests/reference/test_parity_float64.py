@@ -1,0 +1,73 @@
+"""The update parity at the study's sizes, in float64 on both sides (JAX under `jax.enable_x64`, torch
+modules in double): DQN mini-batches of 128 and REINFORCE episodes of the env's full length.
+
+In float32 these sizes cannot be compared over 200 updates: a ReLU pre-activation that rounds to opposite
+signs in XLA and in torch becomes a weight step of ~lr (see test_dqn_parity.BATCH). In float64 the
+two sides part by ~1e-15 per update, so such a flip is vanishingly rare and the formulas are shown equal
+at the study's sizes far below any difference a formula would make (optax's AMSGrad: > 1e-5).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import numpy as np
+import optax
+import pytest
+
+import test_dqn_parity as dqn_parity
+import test_reinforce_parity as reinforce_parity
+from gymlab.agents import base, reinforce
+from gymlab.experiments.presets import get_preset
+
+TOL = 1e-10  # measured: <= 1.3e-15 in every case below (DQN and REINFORCE, both envs)
+
+
+@pytest.fixture(autouse=True)
+def x64():
+    with jax.enable_x64(True):
+        yield
+
+
+def dqn_config(env_id: str, **fields):
+    """The study preset at its own batch of 128 (asserted, so a preset change cannot shrink it)."""
+    config = dataclasses.replace(get_preset("dqn", env_id), **fields)
+    assert config.batch_size == 128
+    return config
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v0", "Acrobot-v1"])
+@pytest.mark.parametrize("amsgrad", [True, False])
+@pytest.mark.parametrize("clip,clip_max", dqn_parity.CLIPS)
+def test_dqn_update_matches_the_tutorial_at_batch_128(env_id, amsgrad, clip, clip_max):
+    config = dqn_config(env_id, amsgrad=amsgrad, grad_clip=clip, grad_clip_max=clip_max)
+    online, target = dqn_parity.run_both(config, env_id, dtype=np.float64)
+    assert online <= TOL and target <= TOL, (online, target)
+
+
+@pytest.mark.parametrize("env_id,reward", [("CartPole-v0", 1.0), ("Acrobot-v1", -1.0)])
+@pytest.mark.parametrize("optimizer,lr", [("adam", None), ("sgd", 1e-5)])
+def test_reinforce_update_matches_on_full_length_episodes(env_id, reward, optimizer, lr):
+    config = get_preset("reinforce", env_id)
+    config = dataclasses.replace(config, optimizer=optimizer, **({} if lr is None else {"lr_policy": lr, "lr_value": lr}))
+    max_steps = reinforce.ReinforceTrainer(config, env_id).max_steps
+    assert reinforce_parity.run_both(config, env_id, reward, max_length=max_steps, dtype=np.float64) <= TOL
+
+
+def optax_amsgrad_optimizer(name, lr, *, amsgrad=False, weight_decay=0.0, clip="none", clip_max=0.0, **_):
+    """gymlab 0.1.0's optimizer: optax's AMSGrad (max of the bias-corrected second moment), decay after it."""
+    steps = [optax.clip(clip_max)] if clip == "value" else []
+    steps.append(optax.scale_by_amsgrad() if amsgrad else optax.scale_by_adam())
+    if name == "adamw":
+        steps.append(optax.add_decayed_weights(weight_decay))
+    return optax.chain(*steps, optax.scale(-lr))
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v0", "Acrobot-v1"])
+def test_the_batch_128_case_detects_optax_amsgrad(env_id, monkeypatch):
+    """The case above fails on 0.1.0's optimizer (the losses part by > 1e-4 within the 200 updates)."""
+    monkeypatch.setattr(base, "make_optimizer", optax_amsgrad_optimizer)
+    with pytest.raises(AssertionError):
+        online, target = dqn_parity.run_both(dqn_config(env_id), env_id, dtype=np.float64)
+        assert online <= TOL and target <= TOL, (online, target)
