@@ -71,7 +71,7 @@ class Agent:
         loss.backward()
         self.opt_policy.step()
         self.opt_value.step()
-        return loss.item(), float(v.mean())
+        return loss.item(), float(v.detach().mean())
 
 
 def train(config, env_id: str, episodes: int, seed: int) -> tuple[dict, dict]:
