@@ -36,7 +36,7 @@ MAX_LENGTH = 40
 # (clipping mode, bound): the study's own clip_grad_value_(.., 100), and bounds small enough that value
 # and norm clipping act on most updates.
 CLIPS = [("value", 100.0), ("value", 0.02), ("norm", 0.5), ("none", 1.0)]
-# measured: 6e-8 through update 39, then one ReLU flip (see above) -> 7.5e-5 at update 49
+# measured: 6e-8 through update 39, then one ReLU flip (see above) -> 7.5e-5 at update 49, 4.3e-4 after 200
 KNOWN_FLIP = "a jump at one ReLU rounding flip near update 45, not a drift; see docs/faithfulness.md"
 
 
@@ -87,10 +87,20 @@ def reinforce_cases() -> list[Case]:
 
 
 def torch_net_like(params: dict) -> nets.MLP:
-    """A reference MLP holding exactly gymlab's `params` (its widths read from them)."""
-    sizes = [np.asarray(params["layer_0"]["w"]).shape[0]]
-    sizes += [np.asarray(params[f"layer_{i}"]["w"]).shape[1] for i in range(len(params))]
-    return nets.load_gymlab(nets.MLP(tuple(sizes)), params)
+    """A reference MLP holding exactly gymlab's `params` (its widths and dtype read from them)."""
+    first = np.asarray(params["layer_0"]["w"])
+    sizes = [first.shape[0]] + [np.asarray(params[f"layer_{i}"]["w"]).shape[1] for i in range(len(params))]
+    return nets.load_gymlab(nets.MLP(tuple(sizes)).to(getattr(torch, first.dtype.name)), params)
+
+
+def as_dtype(tree, dtype):
+    """Every floating leaf of `tree` (arrays or numpy scalars) cast to `dtype`; other leaves unchanged."""
+    return jax.tree.map(lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, tree)
+
+
+def hp_as(trainer, config, dtype) -> dict:
+    """The trainer's numeric hyperparameters of `config` in `dtype` (float64: from the config's own values)."""
+    return {k: np.asarray(getattr(config, k, v), dtype) for k, v in trainer.hp_values().items()}
 
 
 def max_abs_diff(gymlab_params: dict, net) -> float:
@@ -104,17 +114,17 @@ def _rel(a: float, b: float) -> float:
     return abs(a - b) / max(1.0, abs(b))
 
 
-def dqn_batches(rng: np.random.Generator, obs_dim: int, num_actions: int, batch_size: int):
+def dqn_batches(rng: np.random.Generator, obs_dim: int, num_actions: int, batch_size: int, dtype=np.float32):
     """Mini-batches of random transitions; the first 5 have 30x the reward scale (large early gradients:
     where torch's AMSGrad and optax's part ways)."""
     for i in range(UPDATES):
         scale = 30.0 if i < 5 else 1.0
         terminated = rng.random(batch_size) < 0.1
         yield {
-            "obs": rng.normal(size=(batch_size, obs_dim)).astype(np.float32),
+            "obs": rng.normal(size=(batch_size, obs_dim)).astype(dtype),
             "action": rng.integers(0, num_actions, batch_size).astype(np.int32),
-            "reward": (scale * rng.normal(size=batch_size)).astype(np.float32),
-            "next_obs": rng.normal(size=(batch_size, obs_dim)).astype(np.float32),
+            "reward": (scale * rng.normal(size=batch_size)).astype(dtype),
+            "next_obs": rng.normal(size=(batch_size, obs_dim)).astype(dtype),
             "terminated": terminated,
             "truncated": ~terminated & (rng.random(batch_size) < 0.05),
         }
@@ -127,25 +137,27 @@ def as_transitions(batch: dict) -> list:
         state = torch.as_tensor(batch["obs"][i]).unsqueeze(0)
         nxt = None if batch["terminated"][i] else torch.as_tensor(batch["next_obs"][i]).unsqueeze(0)
         action = torch.tensor([[int(batch["action"][i])]], dtype=torch.long)
-        out.append(ref_dqn.Transition(state, action, nxt, torch.tensor([float(batch["reward"][i])])))
+        out.append(ref_dqn.Transition(state, action, nxt, torch.as_tensor(batch["reward"][i:i + 1])))
     return out
 
 
-def dqn_parity(config: dqn.Config, env_id: str, seed: int = 0) -> dict[str, float]:
+def dqn_parity(config: dqn.Config, env_id: str, seed: int = 0, dtype=np.float32) -> dict[str, float]:
     """Largest parameter differences (online, target) after UPDATES updates of both on the same batches,
-    and the largest relative difference of their losses."""
+    and the largest relative difference of their losses; float64 (`dtype`, under jax.enable_x64) for
+    weights, batches and hyperparameters on both sides."""
     trainer = dqn.DQNTrainer(config, env_id)
-    online = networks.mlp_init(jax.random.PRNGKey(seed), trainer.sizes)
+    online = as_dtype(networks.mlp_init(jax.random.PRNGKey(seed), trainer.sizes), dtype)
     # what update() reads of a carry (a whole trainer.init would also build the replay memory)
     carry = {"online": online, "target": online, "opt_state": trainer.optimizer.init(online),
-             "cum_steps": jnp.zeros((), jnp.int32), "hp": trainer.hp_values()}
+             "cum_steps": jnp.zeros((), jnp.int32), "hp": hp_as(trainer, config, dtype)}
     agent = ref_dqn.Agent(config, trainer.obs_dim, trainer.num_actions)
     agent.policy_net = torch_net_like(carry["online"])
     agent.target_net = torch_net_like(carry["online"])
     agent.optimizer = ref_dqn.make_optimizer(config, agent.policy_net.parameters())
     update = jax.jit(trainer.update)
     loss_rel = 0.0
-    for batch in dqn_batches(np.random.default_rng(seed), trainer.obs_dim, trainer.num_actions, config.batch_size):
+    rng = np.random.default_rng(seed)
+    for batch in dqn_batches(rng, trainer.obs_dim, trainer.num_actions, config.batch_size, dtype):
         carry, loss = update(carry, jax.tree.map(jnp.asarray, batch))
         ref_loss = agent.optimize_batch(as_transitions(batch))
         agent.soft_update()
@@ -154,14 +166,15 @@ def dqn_parity(config: dqn.Config, env_id: str, seed: int = 0) -> dict[str, floa
             "target": max_abs_diff(carry["target"], agent.target_net), "loss_rel": loss_rel}
 
 
-def episodes(rng: np.random.Generator, obs_dim: int, num_actions: int, reward: float):
+def episodes(rng: np.random.Generator, obs_dim: int, num_actions: int, reward: float, max_length: int = MAX_LENGTH,
+             dtype=np.float32):
     """Random episodes of random lengths (the first 5 short and with 10x rewards: large early gradients)."""
     for i in range(UPDATES):
-        length = int(rng.integers(5, 20)) if i < 5 else int(rng.integers(5, MAX_LENGTH + 1))
+        length = int(rng.integers(5, 20)) if i < 5 else int(rng.integers(5, max_length + 1))
         scale = 10.0 if i < 5 else 1.0
-        yield (rng.normal(size=(length, obs_dim)).astype(np.float32),
+        yield (rng.normal(size=(length, obs_dim)).astype(dtype),
                rng.integers(0, num_actions, length).astype(np.int32),
-               np.full(length, scale * reward, np.float32))
+               np.full(length, scale * reward, dtype))
 
 
 def padded(obs, action, reward, max_steps: int):
@@ -171,21 +184,25 @@ def padded(obs, action, reward, max_steps: int):
             jnp.asarray(np.pad(reward, (0, pad))), jnp.asarray(np.arange(max_steps) < len(action)))
 
 
-def reinforce_parity(config: reinforce.Config, env_id: str, reward: float, seed: int = 0) -> dict[str, float]:
-    """Largest parameter difference of both networks after UPDATES updates on the same episodes, and the
-    largest relative difference of the losses."""
+def reinforce_parity(config: reinforce.Config, env_id: str, reward: float, seed: int = 0,
+                     max_length: int = MAX_LENGTH, dtype=np.float32) -> dict[str, float]:
+    """Largest parameter difference of both networks after UPDATES updates on the same episodes of up to
+    `max_length` steps, and the largest relative difference of the losses; `dtype` as in dqn_parity."""
     trainer = reinforce.ReinforceTrainer(config, env_id)
     kp, kv = jax.random.split(jax.random.PRNGKey(seed))
-    policy, value = networks.mlp_init(kp, trainer.policy_sizes), networks.mlp_init(kv, trainer.value_sizes)
+    policy = as_dtype(networks.mlp_init(kp, trainer.policy_sizes), dtype)
+    value = as_dtype(networks.mlp_init(kv, trainer.value_sizes), dtype)
     carry = {"policy": policy, "value": value, "opt_policy": trainer.opt_policy.init(policy),
-             "opt_value": trainer.opt_value.init(value), "finite": jnp.array(True), "hp": trainer.hp_values()}
+             "opt_value": trainer.opt_value.init(value), "finite": jnp.array(True),
+             "hp": hp_as(trainer, config, dtype)}
     agent = ref_reinforce.Agent(config, trainer.obs_dim, trainer.num_actions)
     agent.policy, agent.value = torch_net_like(policy), torch_net_like(value)
     agent.opt_policy = type(agent.opt_policy)(agent.policy.parameters(), lr=config.lr_policy)
     agent.opt_value = type(agent.opt_value)(agent.value.parameters(), lr=config.lr_value)
     update = jax.jit(trainer.update)
     loss_rel = 0.0
-    for obs, action, rew in episodes(np.random.default_rng(seed), trainer.obs_dim, trainer.num_actions, reward):
+    rng = np.random.default_rng(seed)
+    for obs, action, rew in episodes(rng, trainer.obs_dim, trainer.num_actions, reward, max_length, dtype):
         carry, loss, _ = update(carry, padded(obs, action, rew, trainer.max_steps))
         ref_loss, _ = agent.update(obs, action, rew)
         loss_rel = max(loss_rel, _rel(float(loss), ref_loss))
