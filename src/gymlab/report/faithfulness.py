@@ -121,6 +121,7 @@ def parity_blocks(parity: dict) -> list[Block]:
 
 
 OTHERS = {"pytorch": "the PyTorch reference", "gymnasium": "gymnasium:ENV through the host loop"}
+SHORT = {"pytorch": "PyTorch reference", "gymnasium": "Gymnasium env (host loop)"}
 
 
 def _folder(source: str) -> str:
@@ -136,7 +137,7 @@ def _mean_ci(stat: dict) -> str:
 
 def validation_blocks(validations: list[dict]) -> list[Block]:
     """One row per validation: both sides' converged and all-episode means, both p values, the verdict."""
-    head = Heading(3, "Whole learning runs: `gymlab validate --reference pytorch`")
+    head = Heading(3, "Whole learning runs: `gymlab validate`")
     if not validations:
         return [head, Para("No validation results in the record: run `gymlab validate ALGO --env ENV "
                            "--reference pytorch --out DIR/validation/NAME` (minutes to hours) and rewrite the "
@@ -145,7 +146,7 @@ def validation_blocks(validations: list[dict]) -> list[Block]:
     for v in validations:
         ours, theirs = v["sides"]["compiled"], v["sides"][v["other"]]
         rows.append([f"{display_name(v['algo'])}, {v['env']} ({v.get('preset', '?')})", _folder(v.get("source", "")),
-                     f"{v['episodes']:g}", f"{ours['runs']} / {theirs['runs']}",
+                     SHORT.get(v["other"], v["other"]), f"{v['episodes']:g}", f"{ours['runs']} / {theirs['runs']}",
                      f"{_mean_ci(ours['converged'])} · {number(ours['mean_length_all']['mean'], 1)}",
                      f"{_mean_ci(theirs['converged'])} · {number(theirs['mean_length_all']['mean'], 1)}",
                      number(v["p_converged"], 3), number(v["p_mean_length_all"], 3),
@@ -157,7 +158,7 @@ def validation_blocks(validations: list[dict]) -> list[Block]:
                  "runs) · mean length over all episodes; two-sided Mann–Whitney p on each; \"agree\" when no "
                  "test (those two, episodes to solve, the CI of the difference) detects a difference at the 5% "
                  "level."),
-            Table(["experiment", "folder", "episodes", "runs (gymlab / other)", "gymlab converged · all episodes",
+            Table(["experiment", "folder", "against", "episodes", "runs (gymlab / other)", "gymlab converged · all episodes",
                    "other converged · all episodes", "p (converged)", "p (all episodes)", "verdict"], rows)]
 
 
