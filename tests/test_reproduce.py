@@ -135,7 +135,7 @@ def test_validations_under_out_are_found_and_a_bad_one_is_refused_before_trainin
                                           "1", "--episodes", "4", "--quiet"])
         assert result.exit_code == 0, result.output
         md = (reproduced / "report.md").read_text()
-        assert "| DQN, Acrobot-v1 (study) | dqn-Acrobot-v1 | 4 | 2 / 2 |" in md and "| 1.000 | 1.000 | agree |" in md
+        assert "| DQN, Acrobot-v1 (study) | dqn-Acrobot-v1 | PyTorch reference | 4 | 2 / 2 |" in md and "| 1.000 | 1.000 | agree |" in md
     finally:
         (folder / "validation.json").unlink()
         folder.rmdir()
