@@ -43,12 +43,13 @@ ABLATIONS = {
 }
 
 
-def bare_update(tr: dqn.DQNTrainer, nets: dict, batch_: dict) -> tuple[dict, jax.Array]:
-    """The floor's step: the trainer's own TD loss, optimizer and soft update on `batch_`."""
-    loss, grads = jax.value_and_grad(tr.td_loss)(nets["online"], nets["target"], batch_)
-    updates, opt_state = tr.optimizer.update(grads, nets["opt_state"], nets["online"])
+def bare_update(tr: dqn.DQNTrainer, nets: dict, batch_: dict, hp: dict) -> tuple[dict, jax.Array]:
+    """The floor's step: the trainer's own TD loss, optimizer and soft update on `batch_`, with the
+    numeric hyperparameters `hp` traced as the trainer has them (data, not constants)."""
+    loss, grads = jax.value_and_grad(tr.td_loss)(nets["online"], nets["target"], batch_, hp)
+    updates, opt_state = tr.optimizer_for(hp).update(grads, nets["opt_state"], nets["online"])
     online = jax.tree.map(jnp.add, nets["online"], updates)
-    target = jax.tree.map(lambda t, o: tr.config.tau * o + (1.0 - tr.config.tau) * t, nets["target"], online)
+    target = jax.tree.map(lambda t, o: hp["tau"] * o + (1.0 - hp["tau"]) * t, nets["target"], online)
     return {"online": online, "target": target, "opt_state": opt_state}, loss
 
 
@@ -64,7 +65,7 @@ def ablated_body(tr: dqn.DQNTrainer, drop: set[str]):
             action = jax.random.randint(k_act, (), 0, tr.num_actions)
             q_sa = jnp.zeros((), jnp.float32)
         else:
-            action, q = tr.act(carry["online"], obs, carry["cum_steps"], k_act)
+            action, q = tr.act(carry["online"], obs, carry["cum_steps"], k_act, carry["hp"])
             q_sa = q[action]
         if "env" in drop:
             next_obs, env_state, final = obs, carry["env_state"], obs
@@ -84,7 +85,7 @@ def ablated_body(tr: dqn.DQNTrainer, drop: set[str]):
 
         def learn(nets, k):
             if "gather" in drop:
-                return bare_update(tr, nets, carry["fixed_batch"])
+                return bare_update(tr, nets, carry["fixed_batch"], carry["hp"])
             new, loss = tr.learn(dict(carry, **nets), k)
             return {n: new[n] for n in nets}, loss
 
@@ -97,7 +98,7 @@ def ablated_body(tr: dqn.DQNTrainer, drop: set[str]):
         if "records" in drop:
             return (carry, records, done_count), None
         carry, row = _record(tr, carry, reward, done, q_sa, loss, "+finite" in drop)
-        records = common.write_record(records, done_count, row, done)
+        records = common.write_record(records, done_count, row)  # as the trainer: rewritten until the episode ends
         return (carry, records, done_count + done.astype(jnp.int32)), None
 
     return body
@@ -115,7 +116,7 @@ def _record(tr, carry, reward, done, q_sa, loss, every_step):
           "loss_count": ep["loss_count"] + 1, "q_sum": ep["q_sum"] + q_sa}
     row = {"length": ep["length"], "return": ep["return"], "cum_steps": carry["cum_steps"],
            "loss": common.safe_mean(ep["loss_sum"], ep["loss_count"]), "value_mean": ep["q_sum"] / ep["length"],
-           "finite": finite, "epsilon": tr.config.epsilon(carry["cum_steps"])}
+           "finite": finite, "epsilon": tr.epsilon(carry["hp"], carry["cum_steps"])}
     ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
     return dict(carry, ep=ep, finite=finite), row
 
@@ -129,7 +130,8 @@ class Bench:
         self.steps, self.runs = steps, runs
         keys = jnp.stack([agents.run_key(0, i) for i in range(runs)])
         carries, _ = bt.run_episodes(bt.init(keys), 15)  # memory past the batch size: updates run
-        sample = jax.vmap(lambda m, k: replay.memory_sample(m, k, tr.config.batch_size))
+        sample = jax.vmap(lambda m, k: replay.memory_sample(m, k, tr.config.batch_size,
+                                                           replacement=tr.config.sample_replacement))
         self.carries = dict(carries, fixed_batch=sample(carries["memory"], jax.random.split(keys[0], runs)))
         self.programs = {"gymlab": None, "floor": self._sharded(self._floor)}
         for name, drop in ABLATIONS.items():
@@ -140,7 +142,7 @@ class Bench:
 
     def _floor(self, carry):
         def step(nets, _):
-            return bare_update(self.trainer, nets, carry["fixed_batch"])[0], None
+            return bare_update(self.trainer, nets, carry["fixed_batch"], carry["hp"])[0], None
 
         nets = {k: carry[k] for k in ("online", "target", "opt_state")}
         return lax.scan(step, nets, None, length=self.steps)[0]
@@ -152,17 +154,17 @@ class Bench:
 
         return run
 
-    def time(self, name: str) -> float:
-        """Seconds per run-step of one call of program `name`."""
+    def time(self, name: str, clock=time.perf_counter) -> float:
+        """Seconds per run-step of one call of program `name`, by `clock`."""
         if name == "gymlab":  # the trainer's own loop; episodes chosen to give about `steps` steps
             before = int(np.asarray(self.carries["cum_steps"]).sum())
             trainer_carries = {k: v for k, v in self.carries.items() if k != "fixed_batch"}
-            t = time.perf_counter()
+            t = clock()
             after, _ = jax.block_until_ready(self.bt.run_episodes(trainer_carries, self.gymlab_episodes))
-            return (time.perf_counter() - t) / (int(np.asarray(after["cum_steps"]).sum()) - before)
-        t = time.perf_counter()
+            return (clock() - t) / (int(np.asarray(after["cum_steps"]).sum()) - before)
+        t = clock()
         jax.block_until_ready(self.programs[name](self.carries))
-        return (time.perf_counter() - t) / (self.runs * self.steps)
+        return (clock() - t) / (self.runs * self.steps)
 
     def warm(self) -> None:
         mean_len = float(np.asarray(self.carries["cum_steps"]).mean()) / 15
@@ -178,9 +180,12 @@ def main(argv=None) -> None:
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--envs", nargs="*", default=["CartPole-v0", "Acrobot-v1"])
     p.add_argument("--only", nargs="*", default=None, help="variants to time (default all)")
+    p.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                   help="cpu: process CPU time over all cores, less hit by other load than wall time")
     args = p.parse_args(argv)
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     print(f"jax {jax.__version__}, {len(jax.devices())} devices, {args.runs} runs, {args.steps} steps/call, "
-          f"median of {args.reps}")
+          f"median of {args.reps}, {args.clock} time (CPU time: per core, summed over cores)")
     for env_id in args.envs:
         b = Bench(env_id, args.runs, args.steps)
         if args.only:
@@ -189,7 +194,7 @@ def main(argv=None) -> None:
         times = {name: [] for name in b.programs}
         for _ in range(args.reps):  # alternating, so load from other processes hits all alike
             for name in b.programs:
-                times[name].append(b.time(name))
+                times[name].append(b.time(name, clock))
         med = {k: statistics.median(v) for k, v in times.items()}
         floor, full = med["floor"], med["full"]
         sizes = "-".join(map(str, b.trainer.sizes))

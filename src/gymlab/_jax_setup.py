@@ -43,6 +43,27 @@ def configure(host_devices: int | None = None, cache_dir: str | os.PathLike | No
         cache.mkdir(parents=True, exist_ok=True)
         jax.config.update("jax_compilation_cache_dir", str(cache))
         jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    unroll_threefry()
+
+
+def unroll_threefry() -> None:
+    """Lower JAX's threefry hash on CPU unrolled (as on GPU), one fused kernel per draw.
+
+    JAX's CPU lowering rolls its 5 rounds into a while loop, several small kernels per round: a DQN
+    step draws keys and numbers ~5 times, and those loops cost more than all of its other non-update
+    work (bench/floor.py). The same integer arithmetic either way, so the bits are unchanged. Private
+    JAX API: where it has moved, the rolled lowering stays (slower, same results).
+    """
+    from functools import partial
+
+    try:
+        from jax._src.interpreters import mlir
+        from jax._src.random import threefry2x32 as threefry
+
+        rule = mlir.lower_fun(partial(threefry._threefry2x32_lowering, use_rolled_loops=False), multiple_results=True)
+        mlir.register_lowering(threefry.threefry2x32_p, rule, platform="cpu")
+    except (ImportError, AttributeError):
+        pass
 
 
 def limit_threads(cpus: int) -> None:

@@ -64,3 +64,32 @@ def test_dqn_loop_equals_reference_loop(env_id, episodes):
     got, want = fast.run_episodes(broken, 2), ref.run_episodes(broken, 2)
     assert not np.asarray(want[1]["finite"])[1].any() and np.asarray(want[1]["finite"])[0].all()
     _assert_same_bits(got, want)
+
+
+def test_unrolled_threefry_draws_the_same_bits_as_jaxs_rolled_cpu_lowering():
+    """_jax_setup.unroll_threefry (set by conftest's configure) changes the kernels, not the numbers."""
+    from functools import partial
+
+    from jax._src.interpreters import mlir
+    from jax._src.random import threefry2x32 as threefry
+
+    from gymlab import _jax_setup
+
+    def draws(key):  # the kinds of draw the trainers make
+        k1, k2, k3 = jax.random.split(key, 3)
+        return (jax.random.uniform(k1, (2,)), jax.random.randint(k2, (128,), 0, 9_999),
+                jax.random.categorical(k3, jnp.zeros(3)), jax.random.fold_in(key, 7))
+
+    keys = jax.random.split(jax.random.PRNGKey(4), 50)
+    unrolled = jax.jit(jax.vmap(draws))(keys)
+    rolled_rule = mlir.lower_fun(partial(threefry._threefry2x32_lowering, use_rolled_loops=True), multiple_results=True)
+    mlir.register_lowering(threefry.threefry2x32_p, rolled_rule, platform="cpu")
+    try:
+        rolled_fn = jax.jit(jax.vmap(lambda k: draws(k)))  # a new function: traced and lowered again
+        text = rolled_fn.lower(keys).as_text()
+        rolled = rolled_fn(keys)
+    finally:
+        _jax_setup.unroll_threefry()
+    assert "while" in text  # the rolled lowering was the one used
+    assert "while" not in jax.jit(jax.vmap(lambda k: draws(k))).lower(keys).as_text()
+    _assert_same_bits(unrolled, rolled)

@@ -31,11 +31,13 @@ def empty_records(n: int, extra: tuple[str, ...] = ()) -> dict[str, jax.Array]:
 
 
 def write_record(records: dict, index: jax.Array, row: dict, when: jax.Array | bool = True) -> dict:
-    """`records` with entry `index` set to `row` (same keys) where `when` holds."""
+    """`records` with entry `index` set to `row` (same keys) where `when` holds (always: no read of the old entry)."""
     out = {}
     for k, buf in records.items():
         value = jnp.asarray(row[k], buf.dtype)
-        out[k] = buf.at[index].set(jnp.where(when, value, buf[index]), mode="drop")
+        if when is not True:
+            value = jnp.where(when, value, buf[index])
+        out[k] = buf.at[index].set(value, mode="drop")
     return out
 
 

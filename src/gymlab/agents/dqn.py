@@ -196,7 +196,9 @@ class DQNTrainer(base.Trainer):
             key, k_act, k_env, k_learn = self.step_keys(carry["key"])
             carry, (reward, done, q_sa) = self.env_step(dict(carry, key=key), k_act, k_env)
             carry, row = self.learn_and_record(carry, k_learn, reward, done, q_sa)
-            records = common.write_record(records, done_count, row, done)
+            # Entry done_count is rewritten every step of its episode, so it ends holding the row of the
+            # step that ended it: no select and no read of the old entry per step.
+            records = common.write_record(records, done_count, row)
             return carry, records, done_count + done.astype(jnp.int32)
 
         records = common.empty_records(n, extra=("epsilon",))

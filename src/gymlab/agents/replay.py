@@ -74,10 +74,13 @@ def _fisher_yates(key, size, k, window):
 def _redraw_duplicates(k_draw, k_redraw, size, k, capacity, per_round: int = 8):
     """k draws; then rounds that give the first `per_round` duplicated slots fresh draws (few values: on
     CPU a randint of more than 128 values costs several times one of 128)."""
-    slots = jnp.arange(k, dtype=jnp.int32)
+    # The earliest slot holding each value wins a scatter-min into a capacity-long table, of the smallest
+    # dtype that holds k (filling 10k bytes, not 40k, and a smaller scatter: bench/train.py sampling).
+    small_type = next(t for t in (jnp.uint8, jnp.int16, jnp.int32) if k < jnp.iinfo(t).max)
+    slots = jnp.arange(k, dtype=small_type)
 
-    def duplicated(idx):  # the earliest slot holding each value wins a scatter-min
-        first = jnp.full((capacity,), k, jnp.int32).at[idx].min(slots)
+    def duplicated(idx):
+        first = jnp.full((capacity,), k, small_type).at[idx].min(slots)
         return first[idx] != slots
 
     def redraw(state):
