@@ -78,8 +78,9 @@ def dqn_stepper(runs: int, mode: str, episodes: int, optimizer=None, warmup: int
     (with `changes` and, if given, another optax `optimizer`), CartPole-v0, from the same state each call."""
     cfg = dataclasses.replace(presets.get_preset("dqn", "CartPole-v0", "study"), **changes)
     trainer = dqn.make_trainer(cfg, "CartPole-v0")
-    if optimizer is not None:
-        trainer.optimizer = optimizer  # before the first trace
+    if optimizer is not None:  # before the first trace; the loop builds its optimizer from carry["hp"]
+        trainer.optimizer = optimizer
+        trainer.optimizer_for = lambda hp: optimizer
     bt = batch.BatchedTrainer(trainer, batch_mode=mode)
     carries, _ = bt.run_episodes(bt.init(_keys(runs)), warmup)  # past the first updates, and compiled
     before = int(np.asarray(carries["cum_steps"]).sum())
