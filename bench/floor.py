@@ -98,7 +98,7 @@ def ablated_body(tr: dqn.DQNTrainer, drop: set[str]):
         if "records" in drop:
             return (carry, records, done_count), None
         carry, row = _record(tr, carry, reward, done, q_sa, loss, "+finite" in drop)
-        records = common.write_record(records, done_count, row, done)
+        records = common.write_record(records, done_count, row)  # as the trainer: rewritten until the episode ends
         return (carry, records, done_count + done.astype(jnp.int32)), None
 
     return body
@@ -154,17 +154,17 @@ class Bench:
 
         return run
 
-    def time(self, name: str) -> float:
-        """Seconds per run-step of one call of program `name`."""
+    def time(self, name: str, clock=time.perf_counter) -> float:
+        """Seconds per run-step of one call of program `name`, by `clock`."""
         if name == "gymlab":  # the trainer's own loop; episodes chosen to give about `steps` steps
             before = int(np.asarray(self.carries["cum_steps"]).sum())
             trainer_carries = {k: v for k, v in self.carries.items() if k != "fixed_batch"}
-            t = time.perf_counter()
+            t = clock()
             after, _ = jax.block_until_ready(self.bt.run_episodes(trainer_carries, self.gymlab_episodes))
-            return (time.perf_counter() - t) / (int(np.asarray(after["cum_steps"]).sum()) - before)
-        t = time.perf_counter()
+            return (clock() - t) / (int(np.asarray(after["cum_steps"]).sum()) - before)
+        t = clock()
         jax.block_until_ready(self.programs[name](self.carries))
-        return (time.perf_counter() - t) / (self.runs * self.steps)
+        return (clock() - t) / (self.runs * self.steps)
 
     def warm(self) -> None:
         mean_len = float(np.asarray(self.carries["cum_steps"]).mean()) / 15
@@ -180,9 +180,12 @@ def main(argv=None) -> None:
     p.add_argument("--reps", type=int, default=5)
     p.add_argument("--envs", nargs="*", default=["CartPole-v0", "Acrobot-v1"])
     p.add_argument("--only", nargs="*", default=None, help="variants to time (default all)")
+    p.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                   help="cpu: process CPU time over all cores, less hit by other load than wall time")
     args = p.parse_args(argv)
+    clock = time.process_time if args.clock == "cpu" else time.perf_counter
     print(f"jax {jax.__version__}, {len(jax.devices())} devices, {args.runs} runs, {args.steps} steps/call, "
-          f"median of {args.reps}")
+          f"median of {args.reps}, {args.clock} time (CPU time: per core, summed over cores)")
     for env_id in args.envs:
         b = Bench(env_id, args.runs, args.steps)
         if args.only:
@@ -191,7 +194,7 @@ def main(argv=None) -> None:
         times = {name: [] for name in b.programs}
         for _ in range(args.reps):  # alternating, so load from other processes hits all alike
             for name in b.programs:
-                times[name].append(b.time(name))
+                times[name].append(b.time(name, clock))
         med = {k: statistics.median(v) for k, v in times.items()}
         floor, full = med["floor"], med["full"]
         sizes = "-".join(map(str, b.trainer.sizes))
