@@ -72,11 +72,8 @@ class UnitWorker:
 
         return {"pid": os.getpid(), "devices": jax.device_count(), "pinned": self.pinned}
 
-    def init(self, exp_config: dict, runs: list[int]) -> Any:
-        return self.program.init(exp_config, runs)
-
-    def init_keys(self, exp_config: dict, keys: Any) -> Any:
-        return self.program.init_keys(exp_config, keys)
+    def init(self, exp_config: dict, keys: Any) -> Any:
+        return self.program.init(exp_config, keys)
 
     def advance(self, exp_config: dict, carries: Any, n: int) -> tuple[Any, dict]:
         return self.program.advance(exp_config, carries, n)
@@ -149,21 +146,17 @@ class RayBackend:
 
     def run_units(self, exp_config: dict[str, Any], work: list[tuple[range, Any]], n: int,
                   keys: Any = None) -> list[Any]:
-        """Each (runs, carries) of `work` advanced `n` episodes (carries None: initialised, from
-        `keys[runs]` when raw run keys are given), one result per unit in order: host carries (init)
-        or (carries, records). Units go to the actors in turn."""
+        """Each (runs, carries) of `work` advanced `n` episodes (carries None: initialised from
+        `keys[runs]`, the runs' keys), one result per unit in order: host carries (init) or (carries,
+        records). Units go to the actors in turn."""
         ray = self.ray
         self._start_actors(min(len(work), self.workers))
         config_ref = ray.put(exp_config)
         refs = []
         for i, (runs, carries) in enumerate(work):
             actor = self.actors[i % len(self.actors)]
-            if carries is not None:
-                refs.append(actor.advance.remote(config_ref, carries, n))
-            elif keys is not None:
-                refs.append(actor.init_keys.remote(config_ref, keys[runs.start:runs.stop]))
-            else:
-                refs.append(actor.init.remote(config_ref, list(runs)))
+            refs.append(actor.init.remote(config_ref, keys[runs.start:runs.stop]) if carries is None
+                        else actor.advance.remote(config_ref, carries, n))
         try:
             return ray.get(refs)
         except ray.exceptions.RayActorError as e:
@@ -199,18 +192,13 @@ class RayBackend:
 
 
 class _RaySession:
-    """One experiment's runs in units: `init()` and `advance(carries, n)` with host (numpy) carries."""
+    """One experiment's runs in units: `init(keys)` and `advance(carries, n)` with host (numpy) carries."""
 
     def __init__(self, pool: RayBackend, exp_config: dict[str, Any], unit_runs: list[range]):
         self.pool, self.exp_config, self.unit_runs = pool, exp_config, unit_runs
 
-    def init(self) -> Any:
-        from gymlab.experiments.units import join_runs
-
-        return join_runs(self.pool.run_units(self.exp_config, [(r, None) for r in self.unit_runs], 0))
-
-    def init_keys(self, keys: Any) -> Any:
-        """Carries of runs started from the raw keys `keys` (one per run: a sweep's common random numbers)."""
+    def init(self, keys: Any) -> Any:
+        """Host carries of every run, from `keys` (one per run), unit by unit on the workers."""
         import numpy as np
 
         from gymlab.experiments.units import join_runs

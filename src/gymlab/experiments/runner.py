@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from gymlab.experiments import _io, _lock, _trees, continuation, records as records_mod, units
+from gymlab.experiments import backend as backend_mod
 from gymlab.experiments import config as config_mod
 from gymlab.experiments import memory
 from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
@@ -106,7 +107,7 @@ def _run_locked(exp_config, out, progress, quiet, tb_out, backend, keys, hp, fin
     trainer = units.make_trainer(exp_config)
     session = (backend or units.LocalBackend()).session(exp_config, trainer)
     runs, episodes, chunk = exp_config["runs"], exp_config["episodes"], exp_config["chunk_episodes"]
-    carries = session.init() if keys is None else session.init_keys(keys)
+    carries = session.init(backend_mod.run_keys(exp_config["seed"], runs) if keys is None else keys)
     if hp is not None:
         carries = _with_hp(carries, hp)
     if status == "continue":

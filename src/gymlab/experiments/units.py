@@ -8,8 +8,8 @@ units gives the local runner's bits on the same device layout (REINFORCE's runs 
 groups of `VMAP_GROUP`, so units hold whole groups). A sweep's compile group is one experiment whose
 runs are its cells' runs (given keys and per-run hyperparameters); its units hold whole cells.
 
-The runner asks a backend for a session per experiment: `session.init()` gives the carries of all
-runs, `session.advance(carries, n)` the next n episodes of every run (carries, records with a leading
+The runner asks a backend for a session per experiment: `session.init(keys)` gives the carries of all
+runs from their keys (`run_key(seed, i)`, or a sweep's), `session.advance(carries, n)` the next n episodes of every run (carries, records with a leading
 [runs] axis). The local backend is today's runner: one unit of all runs in this process, no Ray.
 `ray_backend.RayBackend` spreads units over Ray workers. See docs/architecture.md (backends).
 """
@@ -97,14 +97,8 @@ class UnitProgram:
             self._batches[key] = backend.batched(make_trainer(exp_config))
         return self._batches[key]
 
-    def init(self, exp_config: dict[str, Any], runs: Sequence[int]) -> Any:
-        """Host carries of the runs `runs` (indices into the experiment)."""
-        import jax
-
-        return jax.device_get(self.batch(exp_config).init(backend.run_keys(exp_config["seed"], list(runs))))
-
-    def init_keys(self, exp_config: dict[str, Any], keys: np.ndarray) -> Any:
-        """Host carries of runs that start from the raw keys `keys` (a sweep's: common random numbers)."""
+    def init(self, exp_config: dict[str, Any], keys: np.ndarray) -> Any:
+        """Host carries of the runs that start from the keys `keys` (one per run)."""
         import jax
 
         return jax.device_get(self.batch(exp_config).init(keys))
@@ -132,11 +126,7 @@ class _LocalSession:
     def __init__(self, exp_config: dict[str, Any], batch: Any):
         self.exp_config, self.batch = exp_config, batch
 
-    def init(self) -> Any:
-        return self.batch.init(backend.run_keys(self.exp_config["seed"], self.exp_config["runs"]))
-
-    def init_keys(self, keys: Any) -> Any:
-        """Carries from explicit run keys (a sweep's cells share them: common random numbers)."""
+    def init(self, keys: Any) -> Any:
         return self.batch.init(keys)
 
     def advance(self, carries: Any, n: int) -> tuple[Any, dict]:
