@@ -132,7 +132,7 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
     """Run (or resume) every planned experiment under `out`, then draw the figures and write the report.
 
     `backend` trains each experiment's runs (default: this process; see experiments.units.open_backend).
-    `searches`: also the study's step-size searches (`SEARCH_PLAN`, `runs` runs per cell, in this process),
+    `searches`: also the study's step-size searches (`SEARCH_PLAN`, `runs` runs per cell, on `backend` too),
     each reason the study gives tested on them in the report. The report has a budget-sensitivity section.
 
     `faithfulness`: measure OUT/faithfulness.json (experiments.faithfulness: the optimizer check, update
