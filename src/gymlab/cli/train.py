@@ -52,13 +52,13 @@ def train(
     with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
         runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet, tensorboard=tensorboard,
                               backend=where)
-    res = results.load(out)
+    _, metadata, summary = results.load_json_files(out)  # the records are not needed (nor pandas)
     if json_out:
         emit_json({"out": str(out), "already_complete": before == "complete", "resumed": before == "partial",
-                   "metadata": res.metadata, "summary": res.summary, "result": result_rows(res.summary)})
+                   "metadata": metadata, "summary": summary, "result": result_rows(summary)})
     elif not quiet:
-        rows = [(k, v) for k, v in result_rows(res.summary).items()]
-        print_table(f"result of {out} ({res.summary.get('runs')} runs x {res.summary.get('episodes')} episodes)",
+        rows = [(k, v) for k, v in result_rows(summary).items()]
+        print_table(f"result of {out} ({summary.get('runs')} runs x {summary.get('episodes')} episodes)",
                     ("", "value"), rows)
 
 

@@ -41,11 +41,18 @@ def batched(trainer: Any) -> Any:
 
 def run_keys(seed: int, runs: int | Sequence[int]) -> Any:
     """The PRNG keys of runs 0..runs-1 (or of the run indices given), stacked; run i depends on (seed, i) alone."""
+    import jax
     import jax.numpy as jnp
+    import numpy as np
 
     from gymlab import agents
+    from gymlab.agents import keys
 
-    return jnp.stack([agents.run_key(seed, i) for i in (range(runs) if isinstance(runs, int) else runs)])
+    indices = range(runs) if isinstance(runs, int) else runs
+    if jax.config.jax_default_prng_impl == "threefry2x32" and not jax.config.jax_random_seed_offset:
+        x64 = jax.dtypes.canonicalize_dtype(np.int64) == np.int64
+        return jnp.asarray(keys.run_keys(seed, indices, x64))  # the same bits, no program compiled
+    return jnp.stack([agents.run_key(seed, i) for i in indices])
 
 
 def make_env(env_id: str) -> tuple[Any, Any]:

@@ -104,7 +104,7 @@ def _train_one(job: tuple[dict, str, int]) -> int:
 
 def _finish(out: Path, exp_config: dict, workers: int) -> None:
     """records.parquet, params/, summary.json, metadata.json (last) from the saved runs."""
-    from gymlab.experiments import results, stats
+    from gymlab.experiments import results, summary
 
     runs, chunks, seconds = exp_config["runs"], [], []
     (out / "params").mkdir(exist_ok=True)
@@ -118,8 +118,7 @@ def _finish(out: Path, exp_config: dict, workers: int) -> None:
         _io.write_arrays(results.params_path(out, run), params, metadata={"run": str(run)})
         seconds.append(float(meta["seconds"]))
     stacked = {k: np.concatenate([c[k] for c in chunks]) for k in chunks[0]}
-    frame = records_mod.to_frame(stacked)
-    _io.write_atomic(out / "records.parquet", lambda tmp: frame.to_parquet(tmp, index=False))
+    records_mod.write_parquet(out / "records.parquet", stacked)
     import torch
 
     meta = {
@@ -132,7 +131,5 @@ def _finish(out: Path, exp_config: dict, workers: int) -> None:
         "reference": {"framework": FRAMEWORK, "workers": workers, "run_seconds": [round(s, 3) for s in seconds]},
         "updated_at": now(),
     }
-    summary = stats.summarize(results.Results(config=exp_config, metadata=meta, records=frame))
-    summary["wall_time_s"] = meta["wall_time_s"]
-    _io.write_json(out / "summary.json", summary)
+    summary.write_summary(out, exp_config, stacked, meta["wall_time_s"])
     _io.write_json(out / "metadata.json", meta)

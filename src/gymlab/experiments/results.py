@@ -16,14 +16,15 @@ from __future__ import annotations
 import dataclasses
 import json
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from gymlab.experiments import _io, _trees
 from gymlab.experiments.config import load_yaml_config
 from gymlab.experiments.errors import ExperimentError, first_line
 from gymlab.experiments.records import REQUIRED
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,6 +60,14 @@ class Results:
 def load(path: str | Path) -> Results:
     """The complete results folder at `path`; ExperimentError if missing, unfinished or damaged."""
     folder = Path(path)
+    config, metadata, summary = load_json_files(folder)
+    return Results(config=config, metadata=metadata, records=load_records(folder), summary=summary, path=folder)
+
+
+def load_json_files(path: str | Path) -> tuple[dict, dict, dict]:
+    """(config, metadata, summary) of the complete results folder at `path`, without reading the records
+    (no pandas: what `gymlab train` prints at its end); ExperimentError as `load`."""
+    folder = Path(path)
     if not folder.is_dir():
         raise ExperimentError(f"no results folder at {folder}")
     if not (folder / "config.yaml").is_file():
@@ -72,11 +81,13 @@ def load(path: str | Path) -> Results:
             f"rerun its train command to resume"
         )
     summary = _load_json(folder / "summary.json") if (folder / "summary.json").is_file() else {}
-    return Results(config=config, metadata=metadata, records=load_records(folder), summary=summary, path=folder)
+    return config, metadata, summary
 
 
 def load_records(path: str | Path) -> pd.DataFrame:
     """records.parquet of the folder `path`, checked for the documented columns."""
+    import pandas as pd
+
     file = Path(path) / "records.parquet"
     try:
         frame = pd.read_parquet(file)

@@ -280,7 +280,7 @@ def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Pro
             boundary: tuple[dict[str, np.ndarray], int] | None, wall: float, compile_s: float) -> None:
     """Write the final files (the continuation state at the last chunk boundary, metadata last, marking
     the folder complete) and drop the checkpoint."""
-    from gymlab.experiments import results, stats
+    from gymlab.experiments import results, summary
 
     host = _device_get(carries)
     params_dir = out / "params"
@@ -288,12 +288,10 @@ def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Pro
     for run in range(exp_config["runs"]):
         one = {k: v for k, v in _trees.flatten(_device_get(trainer.policy_params(_take(host, run)))).items()}
         _io.write_arrays(results.params_path(out, run), one, metadata={"run": str(run)})
-    frame = records_mod.to_frame(records_mod.concat_chunks(state.chunks))
-    _io.write_atomic(out / "records.parquet", lambda tmp: frame.to_parquet(tmp, index=False))
+    recs = records_mod.concat_chunks(state.chunks)
+    records_mod.write_parquet(out / "records.parquet", recs)
     meta = experiment_metadata(exp_config, "complete", state, wall, compile_s)
-    summary = stats.summarize(results.Results(config=exp_config, metadata=meta, records=frame))
-    summary["wall_time_s"] = meta["wall_time_s"]
-    _io.write_json(out / "summary.json", summary)
+    summary.write_summary(out, exp_config, recs, meta["wall_time_s"])
     continuation.save(out, *(boundary or (_trees.flatten(host), state.done)))
     _io.write_json(out / "metadata.json", meta)
     shutil.rmtree(out / CHECKPOINT_DIR, ignore_errors=True)

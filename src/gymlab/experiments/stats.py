@@ -22,15 +22,22 @@ from typing import Any, Protocol
 
 import numpy as np
 import pandas as pd
-import scipy.stats
 
 from gymlab.envs.specs import EnvSpec, get_spec
+from gymlab.experiments.summary import (  # noqa: F401  (numpy-only parts, shared with the runner's summary)
+    BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE, WINDOW, assemble, mean_std_ci, quantile_inf, solve_summary,
+    trailing_means,
+)
+from gymlab.experiments.summary import first_solved as first_solved_episode
 
-WINDOW = 100
-CONFIDENCE = 0.95
-BOOTSTRAP_RESAMPLES = 9999
-BOOTSTRAP_SEED = 0
 RECORD_COLUMNS = ("run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite")
+
+
+def _scipy_stats() -> Any:
+    """scipy.stats, imported on first use: about a second, which a `gymlab train` does not pay."""
+    import scipy.stats
+
+    return scipy.stats
 
 
 class ResultsLike(Protocol):
@@ -77,23 +84,6 @@ def converged_at_budgets(records: pd.DataFrame, budgets: np.ndarray, window: int
     return (csum[:, budgets] - csum[:, start]) / (budgets - start)
 
 
-def trailing_means(lengths: np.ndarray, window: int = WINDOW) -> np.ndarray:
-    """Means of each full `window` of `lengths`; element i covers episodes i .. i+window-1 (0-based)."""
-    lengths = np.asarray(lengths, dtype=float)
-    if len(lengths) < window:
-        return np.empty(0)
-    csum = np.concatenate([[0.0], np.cumsum(lengths)])
-    return (csum[window:] - csum[:-window]) / window
-
-
-def first_solved_episode(lengths: np.ndarray, spec: EnvSpec, window: int = WINDOW) -> float:
-    """Episodes played (1-based, window's last episode included) when the trailing mean first meets
-    the criterion; NaN if it never does."""
-    means = trailing_means(lengths, window)
-    hits = np.flatnonzero(means >= spec.solved_length if spec.length_goal == "max" else means <= spec.solved_length)
-    return float(hits[0] + window) if hits.size else math.nan
-
-
 def episodes_to_solve(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW) -> pd.Series:
     """`first_solved_episode` of each run (NaN: never solved), indexed by run; on the spec's metric
     column (the length for gymlab's envs, the return for a Gymnasium env with a reward threshold)."""
@@ -105,7 +95,7 @@ def episodes_to_solve(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW
 
 def iqm(values: np.ndarray, axis: int | None = None) -> float | np.ndarray:
     """Interquartile mean: the mean of the middle 50% (25% trimmed from each end), as rliable defines it."""
-    return scipy.stats.trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
+    return _scipy_stats().trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
 
 
 def bootstrap_ci(
@@ -124,7 +114,7 @@ def bootstrap_ci(
         return float(values[0]), float(values[0])
     low, high = math.nan, math.nan
     for method in ("BCa", "percentile"):  # BCa can degenerate on few distinct values
-        res = scipy.stats.bootstrap(
+        res = _scipy_stats().bootstrap(
             (values,), statistic, confidence_level=confidence, n_resamples=n_resamples, method=method,
             rng=np.random.default_rng(seed),
         )
@@ -134,52 +124,6 @@ def bootstrap_ci(
     return float(low), float(high)
 
 
-def quantile_inf(values: np.ndarray, q: float) -> float:
-    """Linear-interpolated quantile (numpy's default) that allows +inf values without producing NaN."""
-    v = np.sort(np.asarray(values, dtype=float))
-    if v.size == 0:
-        return math.nan
-    h = (v.size - 1) * q
-    lo, hi = math.floor(h), math.ceil(h)
-    if lo == hi or v[lo] == v[hi]:
-        return float(v[lo])
-    if math.isinf(v[hi]):
-        return math.inf
-    return float(v[lo] + (h - lo) * (v[hi] - v[lo]))
-
-
-def solve_summary(ets: pd.Series | np.ndarray) -> dict[str, float]:
-    """Median and quartiles of episodes to solve (unsolved = +inf), and how many runs solved."""
-    values = np.asarray(ets, dtype=float)
-    ranked = np.where(np.isnan(values), math.inf, values)
-    solved = values[~np.isnan(values)]
-    q25, median, q75 = (quantile_inf(ranked, q) for q in (0.25, 0.5, 0.75))
-    return {
-        "n_runs": int(values.size),
-        "n_solved": int(solved.size),
-        "fraction_solved": float(solved.size / values.size) if values.size else math.nan,
-        "median": median,
-        "q25": q25,
-        "q75": q75,
-        "iqr": q75 - q25 if not (math.isinf(q75) and math.isinf(q25)) else math.nan,
-        "median_solved_only": float(np.median(solved)) if solved.size else math.nan,
-    }
-
-
-def mean_std_ci(values: np.ndarray, confidence: float = CONFIDENCE, seed: int = BOOTSTRAP_SEED) -> dict[str, float]:
-    """Mean, sample std and bootstrap CI of the mean of `values`."""
-    values = np.asarray(values, dtype=float)
-    low, high = bootstrap_ci(values, confidence, seed=seed)
-    return {
-        "n": int(values.size),
-        "mean": float(values.mean()) if values.size else math.nan,
-        "std": float(values.std(ddof=1)) if values.size > 1 else math.nan,
-        "ci_low": low,
-        "ci_high": high,
-        "confidence": confidence,
-    }
-
-
 def probability_of_improvement(x: np.ndarray, y: np.ndarray, higher_is_better: bool = True) -> float:
     """P(X better than Y) + P(X = Y)/2 over all pairs: Mann-Whitney U of x over (n*m), as in rliable."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
@@ -187,7 +131,7 @@ def probability_of_improvement(x: np.ndarray, y: np.ndarray, higher_is_better: b
         return math.nan
     if not higher_is_better:
         x, y = -x, -y
-    u = scipy.stats.mannwhitneyu(x, y, alternative="two-sided").statistic
+    u = _scipy_stats().mannwhitneyu(x, y, alternative="two-sided").statistic
     return float(u / (x.size * y.size))
 
 
@@ -199,8 +143,8 @@ def compare_episodes_to_solve(a: np.ndarray, b: np.ndarray) -> dict[str, float]:
         return {"u": math.nan, "p_less": math.nan, "p_two_sided": math.nan, "prob_fewer": math.nan}
     if np.all(np.concatenate([a, b]) == a[0]):  # all tied (e.g. nobody solved): no evidence either way
         return {"u": a.size * b.size / 2, "p_less": 1.0, "p_two_sided": 1.0, "prob_fewer": 0.5}
-    less = scipy.stats.mannwhitneyu(a, b, alternative="less")
-    two = scipy.stats.mannwhitneyu(a, b, alternative="two-sided")
+    less = _scipy_stats().mannwhitneyu(a, b, alternative="less")
+    two = _scipy_stats().mannwhitneyu(a, b, alternative="two-sided")
     return {
         "u": float(less.statistic),
         "p_less": float(less.pvalue),
@@ -220,7 +164,7 @@ def per_episode_length(records: pd.DataFrame, band: str = "std", confidence: flo
     if band in ("se", "ci"):
         half = out["sd"] / np.sqrt(out["n"])
     if band == "ci":
-        half = half * scipy.stats.t.ppf(0.5 + confidence / 2, np.maximum(out["n"] - 1, 1))
+        half = half * _scipy_stats().t.ppf(0.5 + confidence / 2, np.maximum(out["n"] - 1, 1))
     out["lower"], out["upper"] = out["mean"] - half, out["mean"] + half
     return out.reset_index()[["episode", "mean", "lower", "upper", "n"]]
 
@@ -263,33 +207,17 @@ def _jsonable(value: Any) -> Any:
 
 
 def summarize(results: ResultsLike, window: int = WINDOW, confidence: float = CONFIDENCE) -> dict:
-    """Headline numbers of one experiment, JSON-serialisable (NaN/inf as null)."""
-    env_id = results.config["env"]
-    spec = get_spec(env_id)
+    """Headline numbers of one experiment, JSON-serialisable (NaN/inf as null); the runner computes the
+    same from its arrays without pandas (`summary.summarize_records`)."""
+    spec = get_spec(results.config["env"])
     records = results.records
     finite, excluded = split_finite(records)
     table = run_table(finite, spec, window)
-    converged = mean_std_ci(table["converged_length"].to_numpy(), confidence)
-    solve = solve_summary(table["episodes_to_solve"].to_numpy())
-    return _jsonable({
-        "algo": results.config.get("algo"),
-        "env": env_id,
-        "window": window,
-        "runs": int(records["run"].nunique()),
-        "runs_finite": int(finite["run"].nunique()),
-        "runs_nonfinite": excluded,
-        "episodes": int(records["episode"].nunique()),
-        "solved_length": spec.solved_length,
-        "length_goal": spec.length_goal,
-        "converged": converged,
-        "converged_mean_solved": bool(spec.is_solved(converged["mean"])) if converged["n"] else False,
-        "solve": solve,
-        "per_run": {
-            "run": table.index.to_numpy(),
-            "converged_length": table["converged_length"].to_numpy(),
-            "episodes_to_solve": table["episodes_to_solve"].to_numpy(),
-        },
-    })
+    return assemble(results.config, spec, window, runs=records["run"].nunique(), excluded=excluded,
+                    episodes=records["episode"].nunique(), run_ids=table.index.to_numpy(),
+                    converged=mean_std_ci(table["converged_length"].to_numpy(), confidence),
+                    converged_lengths=table["converged_length"].to_numpy(),
+                    ets=table["episodes_to_solve"].to_numpy())
 
 
 def compare(a: ResultsLike, b: ResultsLike, window: int = WINDOW) -> dict:
