@@ -4,7 +4,7 @@
 
 Writes OUT.json: seconds since the interpreter started (`start`: up to this script), the imports of
 the heavy top-level packages (inclusive, outermost only), the runner's parts (init, each chunk, each
-checkpoint, the final files), JAX's own trace / lower / compile-or-cache-load events per program, and
+checkpoint, the final files; each without the heavy imports made inside it), JAX's own trace / lower / compile-or-cache-load events per program, and
 `total` (start-up included). Nothing of gymlab is changed; functions are wrapped from outside, so the
 numbers are those of the command as a user runs it, plus the probe's few microseconds.
 """
@@ -25,6 +25,7 @@ T0 = time.perf_counter()
 _times: dict[str, float] = defaultdict(float)
 _events: list[dict] = []
 _depth = [0]
+_imported = [0.0]  # seconds of HEAVY imports so far: phases count their time without the imports they made
 
 
 def _elapsed_since_exec() -> float:
@@ -59,6 +60,7 @@ class _TimedLoader(importlib.abc.Loader):
             _depth[0] -= heavy
             if heavy and _depth[0] == 0:
                 _times[f"import {self.name.split('.')[0]}"] += time.perf_counter() - t
+                _imported[0] += time.perf_counter() - t
         for attr, label in PATCHES.get(self.name, ()):
             timed(module, attr, label)
 
@@ -94,16 +96,18 @@ def timed(owner, attr: str, label: str) -> None:
     """Wrap `owner.attr` so its calls add to _times[label] (label may hold {n}: the call's number)."""
     if "." in attr:
         cls, attr = attr.split(".")
-        owner = getattr(owner, cls)
-    inner = getattr(owner, attr)
+        owner = getattr(owner, cls, None)
+    inner = getattr(owner, attr, None)
+    if inner is None:  # another gymlab version (bench/small_experiment.py --variant) may lack it
+        return
     calls = [0]
 
     def wrapper(*args, **kwargs):
-        t = time.perf_counter()
+        t, imported = time.perf_counter(), _imported[0]
         try:
             return inner(*args, **kwargs)
         finally:
-            _times[label.format(n=calls[0])] += time.perf_counter() - t
+            _times[label.format(n=calls[0])] += time.perf_counter() - t - (_imported[0] - imported)
             calls[0] += 1
 
     setattr(owner, attr, wrapper)
