@@ -10,7 +10,8 @@ folder holding another ml_dtypes); without any, the one variant is this environm
 The training itself is timed in this process on the same compiled program (the runner's BatchedTrainer
 and chunks, after a warm-up call), so tax = process wall - training = start-up, imports, tracing and
 cache loading, writing (target <= 1.0 s). Then one more run per variant under bench/tax_probe.py says
-where the tax goes. PyTorch: the sequential port of bench/torch_dqn.py on one thread, timed over a fixed
+where the tax goes, with the tax measured inside that run too (its wall less its own training time,
+both under the same load: on a busy machine the first figure mixes two loads). PyTorch: the sequential port of bench/torch_dqn.py on one thread, timed over a fixed
 number of steps and extrapolated to the experiment's total env steps (target >= 20x).
 """
 
@@ -27,6 +28,8 @@ import time
 from pathlib import Path
 
 BENCH = Path(__file__).resolve().parent
+# JAX's events that together are a program's trace, lowering and compile (or compile-cache load)
+COMPILE_EVENTS = ("jaxpr_trace_duration", "jaxpr_to_mlir_module_duration", "backend_compile_duration")
 
 
 def cli_args(runs: int, episodes: int) -> list[str]:
@@ -86,21 +89,29 @@ def training_seconds(reps: int, runs: int, episodes: int) -> tuple[float, int]:
     return statistics.median(times), int(np.asarray(carries["cum_steps"]).sum())
 
 
+def in_process_training(report: dict) -> float:
+    """The probed run's own training: init, chunks and the waits for them, less JAX's compile events."""
+    training = ("chunk ", "session.init", "device_get")
+    run = sum(v for k, v in report["phases"].items() if k.startswith(training))
+    return run - sum(ev.get(e, 0.0) for phase, ev in report["events_in_phase"].items() if phase.startswith(training)
+                     for e in COMPILE_EVENTS)
+
+
 def breakdown(report: dict) -> list[tuple[str, float]]:
-    """The probe's seconds grouped: start-up, imports, JAX programs, files, the rest of the process."""
+    """The probed run's tax grouped: start-up, imports, JAX programs, files, config."""
     phases, programs = report["phases"], report["programs"].values()
     imports = {k.removeprefix("import "): v for k, v in phases.items() if k.startswith("import ") and v >= 0.005}
     events = lambda *names: sum(p.get(n, 0.0) for p in programs for n in names)  # noqa: E731
-    files = sum(v for k, v in phases.items() if k.startswith("checkpoint") or k in (
-        "finish (final files)", "metadata (running)", "results.load (after training)"))
+    files = sum(v for k, v in phases.items() if k.startswith(("checkpoint", "finish", "metadata", "results.load",
+                                                                "  ")))
     return [
         ("interpreter start", report["start"]),
         ("imports: " + ", ".join(f"{k} {v:.2f}" for k, v in sorted(imports.items(), key=lambda kv: -kv[1])),
          sum(imports.values())),
-        ("trace (jaxpr)", events("jaxpr_trace_duration")),
-        ("lower (StableHLO)", events("jaxpr_to_mlir_module_duration")),
-        ("compile or load from the compile cache", events("backend_compile_duration")),
-        ("files: checkpoints, final files, metadata", files),
+        ("trace (jaxpr)", events(COMPILE_EVENTS[0])),
+        ("lower (StableHLO)", events(COMPILE_EVENTS[1])),
+        ("compile or load from the compile cache", events(COMPILE_EVENTS[2])),
+        ("files: checkpoints, final files, metadata, summary", files),
         ("config, memory check", phases.get("resolve_config", 0.0) + phases.get("memory check", 0.0)),
     ]
 
@@ -110,13 +121,15 @@ def print_variant(name: str, walls: list[float], train: float, torch_total: floa
     print(f"[{name}] process wall {wall:.2f} s (all: {', '.join(f'{w:.2f}' for w in walls)}); "
           f"fixed tax = wall - training: {wall - train:.2f} s (target <= 1.0); "
           f"end to end {torch_total / wall:.1f}x PyTorch (target >= 20)")
+    own = in_process_training(report)
+    tax = report["total"] - own
+    print(f"  one probed run: {report['total']:.2f} s, of which its own training {own:.2f} s: tax {tax:.2f} s "
+          f"(the same run's numbers, robust to load); heavy modules loaded: {', '.join(report.get('loaded', []))}")
     parts = breakdown(report)
-    print(f"  where the tax goes (one probed run: {report['total']:.2f} s; heavy modules loaded: "
-          f"{', '.join(report.get('loaded', []))}):")
     for label, seconds in parts:
         print(f"    {seconds:6.2f} s  {label}")
-    rest = report["total"] - train - sum(s for _, s in parts)
-    print(f"    {rest:6.2f} s  the rest (probed run - training - the above: Python work, dispatch, waits)")
+    rest = tax - sum(s for _, s in parts)
+    print(f"    {rest:6.2f} s  the rest: CLI parsing, the runner's own Python, dispatch")
 
 
 def main(argv=None) -> None:

@@ -4,13 +4,15 @@
 
 Writes OUT.json: seconds since the interpreter started (`start`: up to this script), the imports of
 the heavy top-level packages (inclusive, outermost only), the runner's parts (init, each chunk, each
-checkpoint, the final files; each without the heavy imports made inside it), JAX's own trace / lower / compile-or-cache-load events per program, and
+checkpoint, the final files; each label's time exclusive of the labels and imports nested in it),
+the phase each of JAX's events happened in, JAX's own trace / lower / compile-or-cache-load events per program, and
 `total` (start-up included). Nothing of gymlab is changed; functions are wrapped from outside, so the
 numbers are those of the command as a user runs it, plus the probe's few microseconds.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.abc
 import importlib.machinery
 import json
@@ -25,7 +27,23 @@ T0 = time.perf_counter()
 _times: dict[str, float] = defaultdict(float)
 _events: list[dict] = []
 _depth = [0]
-_imported = [0.0]  # seconds of HEAVY imports so far: phases count their time without the imports they made
+_labels: list[str] = []  # the open frames' labels, innermost last (JAX's events are charged to it)
+_stack = [0.0]  # per open frame: seconds spent in frames nested in it (so every label's time is exclusive)
+
+
+@contextlib.contextmanager
+def _frame(label: str):
+    """Add the block's seconds, less those of frames nested in it, to _times[label]."""
+    t = time.perf_counter()
+    _stack.append(0.0)
+    _labels.append(label)
+    try:
+        yield
+    finally:
+        elapsed = time.perf_counter() - t
+        _times[label] += elapsed - _stack.pop()
+        _stack[-1] += elapsed
+        _labels.pop()
 
 
 def _elapsed_since_exec() -> float:
@@ -51,16 +69,16 @@ class _TimedLoader(importlib.abc.Loader):
         return self.inner.create_module(spec)
 
     def exec_module(self, module):
-        t = time.perf_counter()
-        heavy = self.name.split(".")[0] in HEAVY
-        _depth[0] += heavy
+        outermost = self.name.split(".")[0] in HEAVY and _depth[0] == 0
+        _depth[0] += outermost
         try:
-            self.inner.exec_module(module)
+            if outermost:
+                with _frame(f"import {self.name.split('.')[0]}"):
+                    self.inner.exec_module(module)
+            else:
+                self.inner.exec_module(module)
         finally:
-            _depth[0] -= heavy
-            if heavy and _depth[0] == 0:
-                _times[f"import {self.name.split('.')[0]}"] += time.perf_counter() - t
-                _imported[0] += time.perf_counter() - t
+            _depth[0] -= outermost
         for attr, label in PATCHES.get(self.name, ()):
             timed(module, attr, label)
 
@@ -103,18 +121,16 @@ def timed(owner, attr: str, label: str) -> None:
     calls = [0]
 
     def wrapper(*args, **kwargs):
-        t, imported = time.perf_counter(), _imported[0]
-        try:
+        calls[0] += 1
+        with _frame(label.format(n=calls[0] - 1)):
             return inner(*args, **kwargs)
-        finally:
-            _times[label.format(n=calls[0])] += time.perf_counter() - t - (_imported[0] - imported)
-            calls[0] += 1
 
     setattr(owner, attr, wrapper)
 
 
 def _listen(event: str, duration: float, **kw) -> None:
-    _events.append({"event": event.rsplit("/", 1)[-1], "s": duration, "fun": kw.get("fun_name")})
+    _events.append({"event": event.rsplit("/", 1)[-1], "s": duration, "fun": kw.get("fun_name"),
+                    "phase": _labels[-1] if _labels else ""})
 
 
 def main(out_json: str, argv: list[str]) -> None:
@@ -140,11 +156,13 @@ def main(out_json: str, argv: list[str]) -> None:
     except SystemExit as e:
         if e.code not in (0, None):
             raise
-    programs = defaultdict(lambda: defaultdict(float))
+    programs, in_phase = defaultdict(lambda: defaultdict(float)), defaultdict(lambda: defaultdict(float))
     for e in _events:
         programs[e["fun"] or "?"][e["event"]] += e["s"]
+        in_phase[e["phase"]][e["event"]] += e["s"]
     loaded = sorted({m.split(".")[0] for m in sys.modules} & set(HEAVY))
     report = {"start": START, "loaded": loaded, "phases": dict(_times), "programs": {k: dict(v) for k, v in programs.items()},
+              "events_in_phase": {k: dict(v) for k, v in in_phase.items()},
               "total": START + time.perf_counter() - T0}
     Path(out_json).write_text(json.dumps(report, indent=1))
 
