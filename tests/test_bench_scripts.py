@@ -19,7 +19,7 @@ CASES = {
                          "--chunk", "10", "--ref-episodes", "2", "--reps", "1"], "x full-length"),
     "cli_startup": (["cli_startup.py", "--repeat", "1"], "gymlab presets"),
     "small_experiment": (["small_experiment.py", "--reps", "1", "--runs", "2", "--episodes", "4",
-                          "--torch-steps", "300"], "where the tax goes"),
+                          "--torch-steps", "300"], "one probed run"),
 }
 
 
