@@ -3,11 +3,13 @@
     python bench/reinforce_steps.py [--env Acrobot-v1] [--runs 20] [--episodes 1000] [--chunk 200] [--reps 3]
 
 Trains `--runs` runs of the study preset in chunks of `--chunk` episodes (episodes shorten as the runs
-learn) and times each chunk again from its saved carries, alternating with the reference: the same
-trainer with episodes as a fixed scan over all max_steps steps (tests/agents/reference_loops.py), whose
-time per step is that of full-length episodes. Prints, per chunk and over the whole run, the median
-time per actual env step and its ratio to the reference's (target <= 1.25), and per paid step: the
-runs of a vmap group (batch.VMAP_GROUP, consecutive runs) step until the group's longest episode ends.
+learn) and times each chunk again from its saved carries, alternating three batchings: gymlab's (runs
+regrouped by their previous episode's length before each episode, `ReinforceTrainer.run_device`), 0.2.0's
+fixed groups of consecutive runs, and the reference: the same trainer with episodes as a fixed scan over
+all max_steps steps (tests/agents/reference_loops.py), whose time per step is that of full-length
+episodes. Prints, per chunk and over the whole run, the median time per actual env step and its ratio to
+the reference's (target <= 1.25), and per paid step: the runs of a vmap group (batch.VMAP_GROUP) step
+until the group's longest episode ends, and every update runs over the whole max_steps buffers.
 """
 
 from __future__ import annotations
@@ -40,6 +42,27 @@ def timed(fn):
     return time.perf_counter() - t, out
 
 
+class FixedGroups(reinforce.ReinforceTrainer):
+    """0.2.0's batching: `_run` vmapped over fixed groups of consecutive runs (no regrouping)."""
+
+    run_device = None
+
+
+def paid_steps(lengths: np.ndarray, devices: int, regrouped: bool) -> int:
+    """Env steps the vmap groups pay for, [runs, episodes] `lengths` of one call: a group steps until its
+    longest episode ends; regrouped, each device sorts its runs by their previous length (reinforce.run_device)."""
+    per_device = -(-(-(-len(lengths) // devices)) // batch.VMAP_GROUP) * batch.VMAP_GROUP  # as BatchedTrainer pads
+    lengths = np.concatenate([lengths, np.repeat(lengths[-1:], per_device * devices - len(lengths), axis=0)])
+    total = 0
+    for dev in np.split(lengths, devices):
+        previous = np.zeros(len(dev), int)
+        for e in range(dev.shape[1]):
+            order = np.argsort(-previous, kind="stable") if regrouped else np.arange(len(dev))
+            total += int(dev[order, e].reshape(-1, batch.VMAP_GROUP).max(axis=1).sum()) * batch.VMAP_GROUP
+            previous = dev[:, e]
+    return total
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--env", default="Acrobot-v1")
@@ -50,41 +73,48 @@ def main(argv=None) -> None:
     p.add_argument("--reps", type=int, default=3)
     args = p.parse_args(argv)
     cfg = presets.get_preset("reinforce", args.env, "study")
-    fast = batch.BatchedTrainer(reinforce.make_trainer(cfg, args.env))
+    variants = {"regrouped": batch.BatchedTrainer(reinforce.make_trainer(cfg, args.env)),
+                "fixed groups": batch.BatchedTrainer(FixedGroups(cfg, args.env))}
+    fast = variants["regrouped"]
     ref = batch.BatchedTrainer(reference_loops.ScanReinforceTrainer(cfg, args.env))
     max_steps = fast.trainer.max_steps
+    devices = len(fast.devices)
     keys = jnp.stack([agents.run_key(0, i) for i in range(args.runs)])
     carries = [fast.init(keys)]
-    steps, paid = [], []
+    steps, paid = [], {name: [] for name in variants}
     for _ in range(args.episodes // args.chunk):  # the run once, keeping the carries at chunk starts
         nxt, rec = fast.run_episodes(carries[-1], args.chunk)
         carries.append(nxt)
         lengths = np.asarray(rec["length"])
         steps.append(int(lengths.sum()))
-        groups = lengths.reshape(-1, batch.VMAP_GROUP, args.chunk).max(axis=1)  # a vmap group waits for its longest
-        paid.append(int(groups.sum()) * batch.VMAP_GROUP)
+        for name in variants:
+            paid[name].append(paid_steps(lengths, devices, regrouped=name == "regrouped"))
     ref_carry = ref.init(keys)
     ref.run_episodes(ref_carry, args.ref_episodes)
-    fast_t = [[] for _ in steps]
+    for bt in variants.values():
+        bt.run_episodes(carries[0], args.chunk)  # compile
+    times = {name: [[] for _ in steps] for name in variants}
     ref_t = []
-    for _ in range(args.reps):
+    for _ in range(args.reps):  # alternating, so that the machine's load falls on all alike
         ref_t.append(timed(lambda: ref.run_episodes(ref_carry, args.ref_episodes))[0])
         for i in range(len(steps)):
-            fast_t[i].append(timed(lambda: fast.run_episodes(carries[i], args.chunk))[0])
+            for name, bt in variants.items():
+                times[name][i].append(timed(lambda: bt.run_episodes(carries[i], args.chunk))[0])
     full = statistics.median(ref_t) / (args.runs * args.ref_episodes * max_steps)
     print(f"REINFORCE {args.env}, {args.runs} runs, study preset, median of {args.reps}")
     print(f"  full-length reference (fixed scan of {max_steps} steps): {full * 1e6:.2f} us per env step")
-    for i, n in enumerate(steps):
-        t = statistics.median(fast_t[i])
-        mean_len = n / (args.runs * args.chunk)
-        print(f"  episodes {i * args.chunk:5d}-{(i + 1) * args.chunk:5d}: mean length {mean_len:6.1f}, "
-              f"{t / n * 1e6:.2f} us per actual step = {t / n / full:.3f}x full-length; per paid step "
-              f"(the vmap group's longest episode) {t / paid[i] / full:.3f}x")
-    total = sum(statistics.median(t) for t in fast_t)
-    print(f"  whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
-          f"{total / sum(steps) * 1e6:.2f} us per actual step = {total / sum(steps) / full:.3f}x full-length "
-          f"(per paid step {total / sum(paid) / full:.3f}x; the fixed scan would take "
-          f"{full * args.runs * args.episodes * max_steps:.2f} s)")
+    for name in variants:
+        print(f"  {name}:")
+        for i, n in enumerate(steps):
+            t = statistics.median(times[name][i])
+            print(f"    episodes {i * args.chunk:5d}-{(i + 1) * args.chunk:5d}: mean length "
+                  f"{n / (args.runs * args.chunk):6.1f}, {t / n * 1e6:.2f} us per actual step = {t / n / full:.3f}x "
+                  f"full-length; paid/actual steps {paid[name][i] / n:.3f}, per paid step {t / paid[name][i] / full:.3f}x")
+        total = sum(statistics.median(t) for t in times[name])
+        print(f"    whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
+              f"{total / sum(steps) * 1e6:.2f} us per actual step = {total / sum(steps) / full:.3f}x full-length "
+              f"(paid/actual {sum(paid[name]) / sum(steps):.3f}, per paid step {total / sum(paid[name]) / full:.3f}x)")
+    print(f"  (the fixed scan would take {full * args.runs * args.episodes * max_steps:.2f} s)")
 
 
 if __name__ == "__main__":

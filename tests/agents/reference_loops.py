@@ -27,7 +27,10 @@ def scan_returns(rewards, mask, gamma):
 
 
 class ScanReinforceTrainer(reinforce.ReinforceTrainer):
-    """REINFORCE whose episodes always scan all max_steps steps."""
+    """REINFORCE whose episodes always scan all max_steps steps, batched as a plain vmap of `_run` over
+    fixed groups (no regrouping, updates on the whole buffers)."""
+
+    run_device = None
 
     def rollout(self, policy, key):
         env, params = self.env, self.env_params

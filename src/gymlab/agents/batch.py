@@ -6,7 +6,8 @@ through `vmap` or `lax.map`, as the trainer's `batch_mode` says (chosen by bench
 helps REINFORCE; DQN's 128-row update gains nothing from vmap on CPU, so its runs go one after
 another). Under vmap the runs go in groups of a fixed width, `VMAP_GROUP`, one group after another:
 XLA compiles a vmap of another width to other matmul kernels whose float rounding differs, so a
-fixed width is what makes a run's bits the same whether 1, 5 or 20 runs share the program.
+fixed width is what makes a run's bits the same whether 1, 5 or 20 runs share the program. A trainer
+with a `run_device(carries, n, group)` method runs a device's runs itself (REINFORCE regroups them).
 """
 
 from __future__ import annotations
@@ -67,8 +68,12 @@ class BatchedTrainer:
     def run_episodes(self, carries: dict, n: int) -> tuple[dict, dict]:
         """The next n episodes of every run: (carries, records with a leading [runs] axis)."""
         if n not in self._runs:
-            step = functools.partial(self.trainer._run, n=n)
-            self._runs[n] = self._sharded(lambda c: self._per_device(step, c))
+            run_device = getattr(self.trainer, "run_device", None)
+            if self.batch_mode == "vmap" and run_device is not None:  # the trainer groups its runs itself
+                self._runs[n] = self._sharded(lambda c: run_device(c, n, VMAP_GROUP))
+            else:
+                step = functools.partial(self.trainer._run, n=n)
+                self._runs[n] = self._sharded(lambda c: self._per_device(step, c))
         padded, runs = self._pad(carries)
         return _unpad(self._runs[n](padded), runs)
 

@@ -128,23 +128,54 @@ class ReinforceTrainer(base.Trainer):
         return new, loss, value_mean
 
     def _run(self, carry, n):
-        def episode(carry, _):
-            key, k_ep = jax.random.split(carry["key"])
-            traj = self.rollout(carry["policy"], k_ep)
-            carry, loss, value_mean = self.update(dict(carry, key=key), traj)
-            length = jnp.sum(traj[3]).astype(jnp.int32)
-            carry["cum_steps"] = carry["cum_steps"] + length
-            record = {
-                "length": length,
-                "return": jnp.sum(traj[2]),
-                "cum_steps": carry["cum_steps"],
-                "loss": loss,
-                "value_mean": value_mean,
-                "finite": carry["finite"],
-            }
-            return carry, record
+        return lax.scan(self._episode, carry, None, length=n)
 
-        return lax.scan(episode, carry, None, length=n)
+    def _episode(self, carry, _):
+        """One episode and the update on it: (carry, the episode's record)."""
+        key, k_ep = jax.random.split(carry["key"])
+        traj = self.rollout(carry["policy"], k_ep)
+        carry, loss, value_mean = self.update(dict(carry, key=key), traj)
+        return self._recorded(carry, traj, loss, value_mean)
+
+    def _recorded(self, carry, traj, loss, value_mean):
+        """(carry with cum_steps advanced, the episode's record) after the update on `traj`."""
+        length = jnp.sum(traj[3]).astype(jnp.int32)
+        carry = dict(carry, cum_steps=carry["cum_steps"] + length)
+        record = {
+            "length": length,
+            "return": jnp.sum(traj[2]),
+            "cum_steps": carry["cum_steps"],
+            "loss": loss,
+            "value_mean": value_mean,
+            "finite": carry["finite"],
+        }
+        return carry, record
+
+    def run_device(self, carries, n, group):
+        """n episodes of the runs on one device ([runs] leading axis, a multiple of `group`) in vmap groups
+        of `group` runs: the same bits as vmapping `_run` over fixed groups, in less time.
+
+        A vmap group steps until its longest episode ends, so before each episode the runs are regrouped
+        by the length of their previous one, longest first: runs of similar lengths wait for each other.
+        A run's floats do not depend on its group mates (only on the vmap's width), so its bits stay.
+        """
+        runs = carries["key"].shape[0]
+
+        def group_episode(carries):
+            return jax.vmap(self._episode)(carries, None)
+
+        def episode(state, _):
+            carries, previous = state
+            order = jnp.argsort(-previous, stable=True)
+            grouped = jax.tree.map(lambda x: x[order].reshape(runs // group, group, *x.shape[1:]), carries)
+            new, record = lax.map(group_episode, grouped)
+            back = jnp.argsort(order)
+            new, record = jax.tree.map(lambda x: x.reshape(runs, *x.shape[2:])[back], (new, record))
+            return (new, record["length"]), record
+
+        state = (carries, jnp.zeros((runs,), jnp.int32))  # no previous episode: the given order
+        (carries, _), records = lax.scan(episode, state, None, length=n)
+        return carries, jax.tree.map(lambda x: jnp.moveaxis(x, 0, 1), records)
 
     def _greedy(self, params, obs):
         return jnp.argmax(networks.mlp_apply(params["policy"], obs), axis=-1)
