@@ -121,3 +121,23 @@ def test_the_study_samples_as_the_tutorial():
     assert dqn.Config().sample_replacement is False
     sources = next(r for r in presets.list_presets() if r["preset"] == "study" and r["algo"] == "dqn")["sources"]
     assert "random.sample" in sources["sample_replacement"]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7, 128, 255, 256, 1000, 9_999, 10_000, 65_535, 65_536, 65_537, 100_000,
+                               12_345_678, 2**30, 2**31 - 1])
+def test_randint_below_draws_the_bits_of_jax_randint(n):
+    """The Barrett remainder gives jax.random.randint's integers exactly (the trainers' bits depend on it),
+    across spans where randint's uint32 products wrap around (n > 2^16) and at powers of two."""
+    keys = jax.random.split(jax.random.PRNGKey(n), 8)
+    ours = jax.jit(jax.vmap(lambda k, m: replay.randint_below(k, (4096,), m), in_axes=(0, None)))
+    theirs = jax.jit(jax.vmap(lambda k, m: jax.random.randint(k, (4096,), 0, m), in_axes=(0, None)))
+    np.testing.assert_array_equal(ours(keys, jnp.int32(n)), theirs(keys, jnp.int32(n)))
+
+
+def test_barrett_remainder_is_exact_at_the_edges():
+    x = np.concatenate([np.array([0, 1, 2**16 - 1, 2**16, 2**31, 2**32 - 2, 2**32 - 1], np.uint32),
+                        np.random.default_rng(0).integers(0, 2**32, 100_000, dtype=np.uint32)])
+    for d in (1, 2, 3, 7, 65_535, 65_537, 10_000, 2**31 - 1, 2**31 + 1, 4_294_967_291, 2**32 - 1):
+        d32 = jnp.uint32(d)
+        got = jax.jit(replay._rem)(jnp.asarray(x), d32, jnp.uint32(0xFFFFFFFF) // d32)
+        np.testing.assert_array_equal(got, x % np.uint32(d))

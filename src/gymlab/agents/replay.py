@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -33,31 +34,50 @@ def memory_add(memory: dict, transition: dict) -> dict:
     return out
 
 
-def memory_sample(memory: dict, key: jax.Array, batch_size: int, *, replacement: bool) -> dict:
+def memory_sample(memory: dict, key: jax.Array, batch_size: int, *, replacement: bool, method: str | None = None) -> dict:
     """`batch_size` transitions drawn uniformly from the `size` held ones: with replacement, or without
-    (as Python's random.sample, the tutorial's; needs size >= batch_size)."""
+    (as Python's random.sample, the tutorial's; needs size >= batch_size; `method` as sample_distinct's)."""
+    return memory_gather(memory, sample_indices(memory, key, batch_size, replacement=replacement, method=method))
+
+
+def sample_indices(memory: dict, key: jax.Array, batch_size: int, *, replacement: bool, method: str | None = None):
+    """The slots `memory_sample` reads: they depend on the memory's size only."""
     size = jnp.maximum(memory["size"], 1)
     if replacement:
-        idx = jax.random.randint(key, (batch_size,), 0, size)
-    else:
-        idx = sample_distinct(key, size, batch_size, memory["action"].shape[0])
+        return randint_below(key, (batch_size,), size)
+    return sample_distinct(key, size, batch_size, memory["action"].shape[0], method=method)
+
+
+def memory_gather(memory: dict, idx: jax.Array) -> dict:
+    """The transitions in slots `idx`."""
     return {k: v[idx] for k, v in memory.items() if k not in ("pos", "size")}
 
 
-def sample_distinct(key: jax.Array, size: jax.Array, k: int, capacity: int, small: int | None = None) -> jax.Array:
+def shuffle_limit(k: int) -> int:
+    """The largest memory size at which `sample_distinct` draws k indices by a partial shuffle."""
+    return 4 * k
+
+
+def sample_distinct(key: jax.Array, size: jax.Array, k: int, capacity: int, small: int | None = None,
+                    method: str | None = None) -> jax.Array:
     """k distinct indices in [0, size), size <= capacity, uniform over ordered k-samples like random.sample.
 
-    Up to `small` (default 4k): the first k of a partial Fisher-Yates shuffle, k sequential swaps: exact
-    but slow, and only for a run's first few hundred steps. Above: k draws with replacement, then slots
-    holding a value that an earlier slot holds get fresh draws (a few per round) until all differ. That
-    rule sees only which values are equal, so renaming the values maps each run of it onto an equally
-    likely one: the result is uniform over ordered k-samples. A duplicate occurs with probability about
-    k^2 / (2 size) (0.56 for 128 of 10k), so past `small` it is one check and rarely a second round.
+    Up to `small` (default shuffle_limit(k)): the first k of a partial Fisher-Yates shuffle, k sequential
+    swaps: exact but slow, and only for a run's first few hundred steps. Above: k draws with replacement,
+    then slots holding a value that an earlier slot holds get fresh draws (a few per round) until all
+    differ. That rule sees only which values are equal, so renaming the values maps each run of it onto an
+    equally likely one: the result is uniform over ordered k-samples. A duplicate occurs with probability
+    about k^2 / (2 size) (0.56 for 128 of 10k), so past `small` it is one check and rarely a second round.
+    `method` "shuffle" or "redraw": the caller knows which side of `small` size is (no cond; the same
+    indices, since a while loop inside a cond costs about twice as much on CPU: bench/floor.py).
     """
-    small = 4 * k if small is None else small
+    small = shuffle_limit(k) if small is None else small
     k_draw, k_redraw = jax.random.split(key)
-    return lax.cond(size <= small, lambda: _fisher_yates(k_draw, size, k, small),
-                    lambda: _redraw_duplicates(k_draw, k_redraw, size, k, capacity))
+    shuffle = lambda: _fisher_yates(k_draw, size, k, small)
+    redraw = lambda: _redraw_duplicates(k_draw, k_redraw, size, k, capacity)
+    if method is None:
+        return lax.cond(size <= small, shuffle, redraw)
+    return {"shuffle": shuffle, "redraw": redraw}[method]()
 
 
 def _fisher_yates(key, size, k, window):
@@ -69,6 +89,35 @@ def _fisher_yates(key, size, k, window):
         return perm.at[i].set(perm[j]).at[j].set(perm[i])
 
     return lax.fori_loop(0, k, swap, jnp.arange(max(window, k), dtype=jnp.int32))[:k]
+
+
+def randint_below(key: jax.Array, shape: tuple[int, ...], n: jax.Array) -> jax.Array:
+    """`jax.random.randint(key, shape, 0, n)` (int32, traced n >= 1) bit for bit, several times faster on
+    CPU: its three remainders by a traced n are scalar divisions per element; here a multiply (Barrett)."""
+    k_hi, k_lo = jax.random.split(key)  # as randint: 64 random bits per value, reduced mod n
+    hi, lo = jax.random.bits(k_hi, shape, jnp.uint32), jax.random.bits(k_lo, shape, jnp.uint32)
+    span = jnp.asarray(n).astype(jnp.uint32)
+    inverse = jnp.uint32(0xFFFFFFFF) // span
+    mult = lax.rem(jnp.uint32(1 << 16), span)  # 2^32 mod n, as randint takes it (uint32 wrap-around too)
+    mult = lax.rem(mult * mult, span)
+    rem = functools.partial(_rem, d=span, inverse=inverse)
+    return rem(rem(hi) * mult + rem(lo)).astype(jnp.int32)
+
+
+def _rem(x, d, inverse):
+    """x % d for uint32 x and d >= 1 given inverse = (2^32 - 1) // d: the quotient's estimate
+    mulhi(x, inverse) is q or q - 1, so one correction makes it exact."""
+    r = x - _mulhi32(x, inverse) * d
+    return jnp.where(r >= d, r - d, r)
+
+
+def _mulhi32(x, m):
+    """The high 32 bits of the 64-bit products of uint32 arrays, from 16-bit halves (no uint64 in JAX by default)."""
+    low = jnp.uint32(0xFFFF)
+    x0, x1, m0, m1 = x & low, x >> 16, m & low, m >> 16
+    mid = x1 * m0 + ((x0 * m0) >> 16)
+    mid2 = x0 * m1 + (mid & low)
+    return x1 * m1 + (mid >> 16) + (mid2 >> 16)
 
 
 def _redraw_duplicates(k_draw, k_redraw, size, k, capacity, per_round: int = 8):
@@ -85,12 +134,12 @@ def _redraw_duplicates(k_draw, k_redraw, size, k, capacity, per_round: int = 8):
 
     def redraw(state):
         idx, dup, r = state
-        fresh = jax.random.randint(jax.random.fold_in(k_redraw, r), (per_round,), 0, size)
+        fresh = randint_below(jax.random.fold_in(k_redraw, r), (per_round,), size)
         rank = jnp.cumsum(dup) - 1
         idx = jnp.where(dup & (rank < per_round), fresh[jnp.clip(rank, 0, per_round - 1)], idx)
         return idx, duplicated(idx), r + 1
 
-    idx = jax.random.randint(k_draw, (k,), 0, size)
+    idx = randint_below(k_draw, (k,), size)
     return lax.while_loop(lambda s: jnp.any(s[1]), redraw, (idx, duplicated(idx), jnp.zeros((), jnp.int32)))[0]
 
 
