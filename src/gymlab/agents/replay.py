@@ -34,50 +34,31 @@ def memory_add(memory: dict, transition: dict) -> dict:
     return out
 
 
-def memory_sample(memory: dict, key: jax.Array, batch_size: int, *, replacement: bool, method: str | None = None) -> dict:
+def memory_sample(memory: dict, key: jax.Array, batch_size: int, *, replacement: bool) -> dict:
     """`batch_size` transitions drawn uniformly from the `size` held ones: with replacement, or without
-    (as Python's random.sample, the tutorial's; needs size >= batch_size; `method` as sample_distinct's)."""
-    return memory_gather(memory, sample_indices(memory, key, batch_size, replacement=replacement, method=method))
-
-
-def sample_indices(memory: dict, key: jax.Array, batch_size: int, *, replacement: bool, method: str | None = None):
-    """The slots `memory_sample` reads: they depend on the memory's size only."""
+    (as Python's random.sample, the tutorial's; needs size >= batch_size)."""
     size = jnp.maximum(memory["size"], 1)
     if replacement:
-        return randint_below(key, (batch_size,), size)
-    return sample_distinct(key, size, batch_size, memory["action"].shape[0], method=method)
-
-
-def memory_gather(memory: dict, idx: jax.Array) -> dict:
-    """The transitions in slots `idx`."""
+        idx = randint_below(key, (batch_size,), size)
+    else:
+        idx = sample_distinct(key, size, batch_size, memory["action"].shape[0])
     return {k: v[idx] for k, v in memory.items() if k not in ("pos", "size")}
 
 
-def shuffle_limit(k: int) -> int:
-    """The largest memory size at which `sample_distinct` draws k indices by a partial shuffle."""
-    return 4 * k
-
-
-def sample_distinct(key: jax.Array, size: jax.Array, k: int, capacity: int, small: int | None = None,
-                    method: str | None = None) -> jax.Array:
+def sample_distinct(key: jax.Array, size: jax.Array, k: int, capacity: int, small: int | None = None) -> jax.Array:
     """k distinct indices in [0, size), size <= capacity, uniform over ordered k-samples like random.sample.
 
-    Up to `small` (default shuffle_limit(k)): the first k of a partial Fisher-Yates shuffle, k sequential
-    swaps: exact but slow, and only for a run's first few hundred steps. Above: k draws with replacement,
-    then slots holding a value that an earlier slot holds get fresh draws (a few per round) until all
-    differ. That rule sees only which values are equal, so renaming the values maps each run of it onto an
-    equally likely one: the result is uniform over ordered k-samples. A duplicate occurs with probability
-    about k^2 / (2 size) (0.56 for 128 of 10k), so past `small` it is one check and rarely a second round.
-    `method` "shuffle" or "redraw": the caller knows which side of `small` size is (no cond; the same
-    indices, since a while loop inside a cond costs about twice as much on CPU: bench/floor.py).
+    Up to `small` (default 4k): the first k of a partial Fisher-Yates shuffle, k sequential swaps: exact
+    but slow, and only for a run's first few hundred steps. Above: k draws with replacement, then slots
+    holding a value that an earlier slot holds get fresh draws (a few per round) until all differ. That
+    rule sees only which values are equal, so renaming the values maps each run of it onto an equally
+    likely one: the result is uniform over ordered k-samples. A duplicate occurs with probability about
+    k^2 / (2 size) (0.56 for 128 of 10k), so past `small` it is one check and rarely a second round.
     """
-    small = shuffle_limit(k) if small is None else small
+    small = 4 * k if small is None else small
     k_draw, k_redraw = jax.random.split(key)
-    shuffle = lambda: _fisher_yates(k_draw, size, k, small)
-    redraw = lambda: _redraw_duplicates(k_draw, k_redraw, size, k, capacity)
-    if method is None:
-        return lax.cond(size <= small, shuffle, redraw)
-    return {"shuffle": shuffle, "redraw": redraw}[method]()
+    return lax.cond(size <= small, lambda: _fisher_yates(k_draw, size, k, small),
+                    lambda: _redraw_duplicates(k_draw, k_redraw, size, k, capacity))
 
 
 def _fisher_yates(key, size, k, window):
