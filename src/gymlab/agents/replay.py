@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import jax
@@ -38,7 +39,7 @@ def memory_sample(memory: dict, key: jax.Array, batch_size: int, *, replacement:
     (as Python's random.sample, the tutorial's; needs size >= batch_size)."""
     size = jnp.maximum(memory["size"], 1)
     if replacement:
-        idx = jax.random.randint(key, (batch_size,), 0, size)
+        idx = randint_below(key, (batch_size,), size)
     else:
         idx = sample_distinct(key, size, batch_size, memory["action"].shape[0])
     return {k: v[idx] for k, v in memory.items() if k not in ("pos", "size")}
@@ -71,6 +72,35 @@ def _fisher_yates(key, size, k, window):
     return lax.fori_loop(0, k, swap, jnp.arange(max(window, k), dtype=jnp.int32))[:k]
 
 
+def randint_below(key: jax.Array, shape: tuple[int, ...], n: jax.Array) -> jax.Array:
+    """`jax.random.randint(key, shape, 0, n)` (int32, traced n >= 1) bit for bit, several times faster on
+    CPU: its three remainders by a traced n are scalar divisions per element; here a multiply (Barrett)."""
+    k_hi, k_lo = jax.random.split(key)  # as randint: 64 random bits per value, reduced mod n
+    hi, lo = jax.random.bits(k_hi, shape, jnp.uint32), jax.random.bits(k_lo, shape, jnp.uint32)
+    span = jnp.asarray(n).astype(jnp.uint32)
+    inverse = jnp.uint32(0xFFFFFFFF) // span
+    mult = lax.rem(jnp.uint32(1 << 16), span)  # 2^32 mod n, as randint takes it (uint32 wrap-around too)
+    mult = lax.rem(mult * mult, span)
+    rem = functools.partial(_rem, d=span, inverse=inverse)
+    return rem(rem(hi) * mult + rem(lo)).astype(jnp.int32)
+
+
+def _rem(x, d, inverse):
+    """x % d for uint32 x and d >= 1 given inverse = (2^32 - 1) // d: the quotient's estimate
+    mulhi(x, inverse) is q or q - 1, so one correction makes it exact."""
+    r = x - _mulhi32(x, inverse) * d
+    return jnp.where(r >= d, r - d, r)
+
+
+def _mulhi32(x, m):
+    """The high 32 bits of the 64-bit products of uint32 arrays, from 16-bit halves (no uint64 in JAX by default)."""
+    low = jnp.uint32(0xFFFF)
+    x0, x1, m0, m1 = x & low, x >> 16, m & low, m >> 16
+    mid = x1 * m0 + ((x0 * m0) >> 16)
+    mid2 = x0 * m1 + (mid & low)
+    return x1 * m1 + (mid >> 16) + (mid2 >> 16)
+
+
 def _redraw_duplicates(k_draw, k_redraw, size, k, capacity, per_round: int = 8):
     """k draws; then rounds that give the first `per_round` duplicated slots fresh draws (few values: on
     CPU a randint of more than 128 values costs several times one of 128)."""
@@ -85,12 +115,12 @@ def _redraw_duplicates(k_draw, k_redraw, size, k, capacity, per_round: int = 8):
 
     def redraw(state):
         idx, dup, r = state
-        fresh = jax.random.randint(jax.random.fold_in(k_redraw, r), (per_round,), 0, size)
+        fresh = randint_below(jax.random.fold_in(k_redraw, r), (per_round,), size)
         rank = jnp.cumsum(dup) - 1
         idx = jnp.where(dup & (rank < per_round), fresh[jnp.clip(rank, 0, per_round - 1)], idx)
         return idx, duplicated(idx), r + 1
 
-    idx = jax.random.randint(k_draw, (k,), 0, size)
+    idx = randint_below(k_draw, (k,), size)
     return lax.while_loop(lambda s: jnp.any(s[1]), redraw, (idx, duplicated(idx), jnp.zeros((), jnp.int32)))[0]
 
 
