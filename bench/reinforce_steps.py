@@ -48,16 +48,19 @@ class FixedGroups(reinforce.ReinforceTrainer):
     run_device = None
 
 
-def paid_steps(lengths: np.ndarray, devices: int, regrouped: bool) -> int:
+def paid_steps(lengths: np.ndarray, devices: int, grouping: str) -> int:
     """Env steps the vmap groups pay for, [runs, episodes] `lengths` of one call: a group steps until its
-    longest episode ends; regrouped, each device sorts its runs by their previous length (reinforce.run_device)."""
+    longest episode ends. `grouping`: "fixed" (consecutive runs), "regrouped" (each device sorts its runs
+    by their previous length, as reinforce.run_device does) or "oracle" (sorted by the lengths to come: the
+    least any grouping of whole episodes into vmap groups could pay)."""
     per_device = -(-(-(-len(lengths) // devices)) // batch.VMAP_GROUP) * batch.VMAP_GROUP  # as BatchedTrainer pads
     lengths = np.concatenate([lengths, np.repeat(lengths[-1:], per_device * devices - len(lengths), axis=0)])
     total = 0
     for dev in np.split(lengths, devices):
         previous = np.zeros(len(dev), int)
         for e in range(dev.shape[1]):
-            order = np.argsort(-previous, kind="stable") if regrouped else np.arange(len(dev))
+            key = {"fixed": np.zeros(len(dev), int), "regrouped": previous, "oracle": dev[:, e]}[grouping]
+            order = np.argsort(-key, kind="stable")
             total += int(dev[order, e].reshape(-1, batch.VMAP_GROUP).max(axis=1).sum()) * batch.VMAP_GROUP
             previous = dev[:, e]
     return total
@@ -81,14 +84,15 @@ def main(argv=None) -> None:
     devices = len(fast.devices)
     keys = jnp.stack([agents.run_key(0, i) for i in range(args.runs)])
     carries = [fast.init(keys)]
-    steps, paid = [], {name: [] for name in variants}
+    steps, paid, oracle = [], {name: [] for name in variants}, []
     for _ in range(args.episodes // args.chunk):  # the run once, keeping the carries at chunk starts
         nxt, rec = fast.run_episodes(carries[-1], args.chunk)
         carries.append(nxt)
         lengths = np.asarray(rec["length"])
         steps.append(int(lengths.sum()))
         for name in variants:
-            paid[name].append(paid_steps(lengths, devices, regrouped=name == "regrouped"))
+            paid[name].append(paid_steps(lengths, devices, "regrouped" if name == "regrouped" else "fixed"))
+        oracle.append(paid_steps(lengths, devices, "oracle"))
     ref_carry = ref.init(keys)
     ref.run_episodes(ref_carry, args.ref_episodes)
     for bt in variants.values():
@@ -114,6 +118,8 @@ def main(argv=None) -> None:
         print(f"    whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
               f"{total / sum(steps) * 1e6:.2f} us per actual step = {total / sum(steps) / full:.3f}x full-length "
               f"(paid/actual {sum(paid[name]) / sum(steps):.3f}, per paid step {total / sum(paid[name]) / full:.3f}x)")
+    print(f"  paid/actual steps of an oracle grouping (runs sorted by the coming episode's length): "
+          f"{sum(oracle) / sum(steps):.3f}")
     print(f"  (the fixed scan would take {full * args.runs * args.episodes * max_steps:.2f} s)")
 
 

@@ -18,6 +18,8 @@ CASES = {
     "reinforce_steps": (["reinforce_steps.py", "--env", "CartPole-v0", "--runs", "5", "--episodes", "20",
                          "--chunk", "10", "--ref-episodes", "2", "--reps", "1"], "x full-length"),
     "cli_startup": (["cli_startup.py", "--repeat", "1"], "gymlab presets"),
+    "reinforce_prefix": (["reinforce_prefix.py", "--trials", "1", "--longest", "30", "--envs", "CartPole-v0"],
+                         "CartPole-v0: K=40: same bits"),
     "small_experiment": (["small_experiment.py", "--reps", "1", "--runs", "2", "--episodes", "4",
                           "--torch-steps", "300"], "one probed run"),
 }

@@ -24,7 +24,7 @@ from typing import Any
 
 from gymlab.envs.registry import register_on_import as _register_on_import
 
-__version__ = "0.2.0"
+__version__ = "0.2.1"
 
 _LAZY = {
     "train": "gymlab.workflows.api",
