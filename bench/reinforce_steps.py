@@ -115,7 +115,7 @@ def main(argv=None) -> None:
                   f"{n / (args.runs * args.chunk):6.1f}, {t / n * 1e6:.2f} us per actual step = {t / n / full:.3f}x "
                   f"full-length; paid/actual steps {paid[name][i] / n:.3f}, per paid step {t / paid[name][i] / full:.3f}x")
         total = sum(statistics.median(t) for t in times[name])
-        print(f"    whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
+        print(f"    {name}: whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
               f"{total / sum(steps) * 1e6:.2f} us per actual step = {total / sum(steps) / full:.3f}x full-length "
               f"(paid/actual {sum(paid[name]) / sum(steps):.3f}, per paid step {total / sum(paid[name]) / full:.3f}x)")
     print(f"  paid/actual steps of an oracle grouping (runs sorted by the coming episode's length): "

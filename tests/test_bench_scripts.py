@@ -12,16 +12,13 @@ import pytest
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 
-CASES = {
-    "floor": (["floor.py", "--runs", "2", "--steps", "20", "--reps", "1", "--envs", "CartPole-v0",
-               "--only", "no records"], "x the floor"),
-    "reinforce_steps": (["reinforce_steps.py", "--env", "CartPole-v0", "--runs", "5", "--episodes", "20",
-                         "--chunk", "10", "--ref-episodes", "2", "--reps", "1"], "x full-length"),
-    "cli_startup": (["cli_startup.py", "--repeat", "1"], "gymlab presets"),
+CASES = {  # floor.py, reinforce_steps.py and small_experiment.py run through limits.py at toy sizes
+    "limits": (["limits.py", "--smoke"], ["x the floor", "x full-length", "one probed run", "== summary",
+                                          "floor.py: gymlab DQN run-step", "reinforce_steps.py: regrouped: whole run",
+                                          "small_experiment.py: "]),
+    "cli_startup": (["cli_startup.py", "--repeat", "1"], ["gymlab presets"]),
     "reinforce_prefix": (["reinforce_prefix.py", "--trials", "1", "--longest", "30", "--envs", "CartPole-v0"],
-                         "CartPole-v0: K=40: same bits"),
-    "small_experiment": (["small_experiment.py", "--reps", "1", "--runs", "2", "--episodes", "4",
-                          "--torch-steps", "300"], "one probed run"),
+                         ["CartPole-v0: K=40: same bits"]),
 }
 
 
@@ -31,4 +28,5 @@ def test_bench_script_runs(name):
     proc = subprocess.run([sys.executable, str(BENCH / args[0]), *args[1:]], capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert expected in proc.stdout, proc.stdout
+    for text in expected:
+        assert text in proc.stdout, proc.stdout
