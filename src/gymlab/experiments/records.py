@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+
 import numpy as np
 
 # Column order of records.parquet (docs/architecture.md); `epsilon` only for DQN, unknown extras last.
