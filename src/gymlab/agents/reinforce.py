@@ -164,18 +164,19 @@ class ReinforceTrainer(base.Trainer):
         def group_episode(carries):
             return jax.vmap(self._episode)(carries, None)
 
-        def episode(state, _):
-            carries, previous = state
+        def episode(state, _):  # the carries stay in the last episode's order: one gather per episode
+            carries, previous, runs_at = state  # runs_at[i]: the run whose carry is at row i
             order = jnp.argsort(-previous, stable=True)
             grouped = jax.tree.map(lambda x: x[order].reshape(runs // group, group, *x.shape[1:]), carries)
             new, record = lax.map(group_episode, grouped)
-            back = jnp.argsort(order)
-            new, record = jax.tree.map(lambda x: x.reshape(runs, *x.shape[2:])[back], (new, record))
-            return (new, record["length"]), record
+            new, record = jax.tree.map(lambda x: x.reshape(runs, *x.shape[2:]), (new, record))
+            return (new, record["length"], runs_at[order]), (record, runs_at[order])
 
-        state = (carries, jnp.zeros((runs,), jnp.int32))  # no previous episode: the given order
-        (carries, _), records = lax.scan(episode, state, None, length=n)
-        return carries, jax.tree.map(lambda x: jnp.moveaxis(x, 0, 1), records)
+        state = (carries, jnp.zeros((runs,), jnp.int32), jnp.arange(runs))  # no previous episode: as given
+        (carries, _, runs_at), (records, rows_runs) = lax.scan(episode, state, None, length=n)
+        rows = jnp.argsort(rows_runs, axis=1)  # [n, runs]: the row of each run, per episode
+        records = jax.tree.map(lambda x: jnp.take_along_axis(x, rows, axis=1).T, records)
+        return jax.tree.map(lambda x: x[jnp.argsort(runs_at)], carries), records
 
     def _greedy(self, params, obs):
         return jnp.argmax(networks.mlp_apply(params["policy"], obs), axis=-1)
