@@ -72,7 +72,7 @@ def main(argv=None) -> None:
     p.add_argument("--runs", type=int, default=20)
     p.add_argument("--episodes", type=int, default=1000)
     p.add_argument("--chunk", type=int, default=200)
-    p.add_argument("--ref-episodes", type=int, default=20, help="episodes of each timed reference call")
+    p.add_argument("--ref-episodes", type=int, default=100, help="episodes of each timed reference call")
     p.add_argument("--reps", type=int, default=3)
     args = p.parse_args(argv)
     cfg = presets.get_preset("reinforce", args.env, "study")
@@ -104,6 +104,7 @@ def main(argv=None) -> None:
         for i in range(len(steps)):
             for name, bt in variants.items():
                 times[name][i].append(timed(lambda: bt.run_episodes(carries[i], args.chunk))[0])
+        ref_t.append(timed(lambda: ref.run_episodes(ref_carry, args.ref_episodes))[0])  # before and after: drift
     full = statistics.median(ref_t) / (args.runs * args.ref_episodes * max_steps)
     print(f"REINFORCE {args.env}, {args.runs} runs, study preset, median of {args.reps}")
     print(f"  full-length reference (fixed scan of {max_steps} steps): {full * 1e6:.2f} us per env step")
