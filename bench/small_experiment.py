@@ -163,5 +163,6 @@ def main(argv=None) -> None:
     for name in variants:
         print_variant(name, walls[name], train, torch_total, probes[name])
 
+
 if __name__ == "__main__":
     main(sys.argv[1:])
