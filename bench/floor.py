@@ -27,8 +27,11 @@ import numpy as np  # noqa: E402
 from jax import lax  # noqa: E402
 
 from gymlab import agents  # noqa: E402
-from gymlab.agents import batch, common, dqn, replay  # noqa: E402
-from gymlab.experiments import presets  # noqa: E402
+from gymlab.agents.core import batch
+from gymlab.agents.core import records as common
+from gymlab.agents.dqn import loop as dqn
+from gymlab.agents.dqn import replay  # noqa: E402
+from gymlab.configs import presets  # noqa: E402
 
 # (name, what is left out): every ablation drops one piece of the full loop body.
 ABLATIONS = {

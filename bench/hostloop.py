@@ -19,8 +19,8 @@ import jax  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gymlab import agents  # noqa: E402
-from gymlab.agents import hostloop  # noqa: E402
-from gymlab.experiments import backend  # noqa: E402
+from gymlab.agents.host import trainers as hostloop  # noqa: E402
+from gymlab.configs import algorithms as backend  # noqa: E402
 
 
 def steps_per_second(batch, keys, episodes: int) -> tuple[float, float]:

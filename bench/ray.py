@@ -46,7 +46,7 @@ def differences(a: Path, b: Path) -> dict:
     """How two results folders of one experiment differ: records and parameters."""
     import numpy as np
 
-    from gymlab.experiments import results
+    from gymlab.store import results
 
     ra, rb = results.load(a), results.load(b)
     cols = [c for c in ra.records.columns if c not in ("run", "episode")]
@@ -75,9 +75,9 @@ LRS = ["1e-4", "3e-4", "1e-3", "3e-3", "2e-4", "5e-4", "2e-3", "5e-3"]
 
 def make_case(args):
     """(what it is, train(out, backend=None), the results folders of an out)."""
-    from gymlab.experiments.config import resolve_config
+    from gymlab.configs.experiment import resolve_config
     from gymlab.experiments.runner import run_experiment
-    from gymlab.experiments.sweep import run_sweep
+    from gymlab.sweeps.run import run_sweep
 
     overrides = [("runs", str(args.runs)), ("episodes", str(args.episodes)), ("chunk_episodes", str(args.chunk))]
     what = (f"{args.algo} {args.env} ({args.preset}), {args.runs} runs x {args.episodes} episodes, "
@@ -116,8 +116,8 @@ def main() -> None:
     from gymlab import _jax_setup
 
     _jax_setup.configure(host_devices=2)
-    from gymlab.experiments import results
-    from gymlab.experiments.units import open_backend
+    from gymlab.store import results
+    from gymlab.backends.units import open_backend
 
     what, train, folders = make_case(args)
     tmp = Path(tempfile.mkdtemp(prefix="gymlab-bench-ray-"))

@@ -29,8 +29,9 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
 from gymlab import agents  # noqa: E402
-from gymlab.agents import batch, reinforce  # noqa: E402
-from gymlab.experiments import presets  # noqa: E402
+from gymlab.agents.core import batch
+from gymlab.agents.reinforce import loop as reinforce  # noqa: E402
+from gymlab.configs import presets  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "agents"))
 import reference_loops  # noqa: E402

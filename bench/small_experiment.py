@@ -66,7 +66,8 @@ def training_seconds(reps: int, runs: int, episodes: int) -> tuple[float, int]:
     import jax
     import numpy as np
 
-    from gymlab.experiments import backend, config
+    from gymlab.configs import algorithms as backend
+    from gymlab.configs import experiment as config
 
     exp = config.resolve_config("dqn", "CartPole-v0", overrides=[("runs", str(runs)), ("episodes", str(episodes))])
     batch = backend.batched(backend.get_algo("dqn").make_trainer(config.agent_config(exp), "CartPole-v0"))

@@ -30,9 +30,11 @@ _jax_setup.configure()
 import jax  # noqa: E402
 import jax.monitoring  # noqa: E402
 
-from gymlab.experiments import results, runner, sweep  # noqa: E402
-from gymlab.experiments.config import resolve_config  # noqa: E402
-from gymlab.experiments.metadata import CompileClock  # noqa: E402
+from gymlab.experiments import runner
+from gymlab.store import results
+from gymlab.sweeps import run as sweep  # noqa: E402
+from gymlab.configs.experiment import resolve_config  # noqa: E402
+from gymlab.store.metadata import CompileClock  # noqa: E402
 
 LRS = ["1e-4", "2e-4", "3e-4", "5e-4", "8e-4", "1e-3", "2e-3", "5e-3"]
 COMPILES = []

@@ -97,16 +97,16 @@ class _TimedFinder(importlib.abc.MetaPathFinder):
 
 
 PATCHES = {  # module: (attribute, label); `Class.method` for methods
-    "gymlab.experiments.units": (("_LocalSession.init", "session.init"), ("_LocalSession.advance", "chunk {n} (dispatch)")),
+    "gymlab.backends.units": (("_LocalSession.init", "session.init"), ("_LocalSession.advance", "chunk {n} (dispatch)")),
     "gymlab.experiments.runner": (("_device_get", "device_get (waits for chunks)"), ("_save_checkpoint", "checkpoint {n}"),
                                   ("_finish", "finish (final files)"), ("_write_metadata", "metadata (running)"),
                                   ("run_experiment", "run_experiment"), ("_load_checkpoint", "load checkpoint")),
     "gymlab.experiments.memory": (("check_fits", "memory check"),),
-    "gymlab.experiments._io": (("write_arrays", "  write_arrays (params, checkpoints)"),),
-    "gymlab.experiments.continuation": (("save", "  continuation.save"),),
-    "gymlab.experiments.results": (("load", "results.load (after training)"),),
-    "gymlab.experiments.stats": (("summarize", "  summarize"),),
-    "gymlab.experiments.config": (("resolve_config", "resolve_config"),),
+    "gymlab.store.files": (("write_arrays", "  write_arrays (params, checkpoints)"),),
+    "gymlab.store.continuation": (("save", "  continuation.save"),),
+    "gymlab.store.results": (("load", "results.load (after training)"),),
+    "gymlab.stats.core": (("summarize", "  summarize"),),
+    "gymlab.configs.experiment": (("resolve_config", "resolve_config"),),
 }
 
 

@@ -29,9 +29,10 @@ import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 from gymlab import agents  # noqa: E402
-from gymlab.agents import batch, dqn  # noqa: E402
+from gymlab.agents.core import batch
+from gymlab.agents.dqn import loop as dqn  # noqa: E402
 from gymlab.envs import specs  # noqa: E402
-from gymlab.experiments import presets  # noqa: E402
+from gymlab.configs import presets  # noqa: E402
 
 
 def best_of(fn, reps: int = 3) -> float:

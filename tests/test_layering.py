@@ -55,7 +55,7 @@ def layer(name: str) -> str | None:
 
 
 def test_the_source_tree_is_read():
-    assert {"gymlab.cli", "gymlab.agents.hostloop", "gymlab.workflows.reproduce"} <= MODULES.keys()
+    assert {"gymlab.cli", "gymlab.agents.host.trainers", "gymlab.workflows.reproduce"} <= MODULES.keys()
 
 
 @pytest.mark.parametrize("lower", sorted(FORBIDDEN))
@@ -81,4 +81,4 @@ def test_agents_modules_import_no_circle():
 
     circles = sorted(m for m in agents if reaches(m, m, {m}))
     assert not circles, circles
-    assert "gymlab.agents.hostloop" not in agents["gymlab.agents.base"]
+    assert "gymlab.agents.host.trainers" not in agents["gymlab.agents.core.trainer"]

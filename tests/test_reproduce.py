@@ -11,7 +11,9 @@ import yaml
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.experiments import _io, claims, validate
+from gymlab.store import files as _io
+from gymlab.stats import claims
+from gymlab.faithfulness import validate
 from gymlab.workflows.reproduce import ABLATION_PLAN, SEARCH_PLAN, STUDY_PLAN
 
 sys.path.insert(0, str(Path(__file__).parent / "experiments"))
@@ -26,7 +28,7 @@ def two_parity_cases():
     if importlib.util.find_spec("torch") is None:
         yield
         return
-    from gymlab.experiments import parity
+    from gymlab.faithfulness import parity
 
     dqn, reinforce = parity.dqn_cases()[:1], parity.reinforce_cases()[:1]
     with pytest.MonkeyPatch.context() as mp:

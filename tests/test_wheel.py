@@ -38,7 +38,7 @@ def test_the_wheel_installs_and_runs_outside_the_repository(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "gymlab/cli/__init__.py" in names and "gymlab/workflows/reproduce.py" in names
     assert any(n.endswith("entry_points.txt") for n in names)
-    assert "gymlab/experiments/data/torch_optim.npz" in names  # package data: the faithfulness record reads it
+    assert "gymlab/faithfulness/data/torch_optim.npz" in names  # package data: the faithfulness record reads it
 
     venv = tmp_path / "venv"
     run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=tmp_path)

@@ -11,7 +11,10 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from gymlab.agents import dqn, losses, networks, reinforce
+from gymlab.agents.dqn import loop as dqn
+from gymlab.agents.reinforce import losses
+from gymlab.agents.core import networks
+from gymlab.agents.reinforce import loop as reinforce
 
 
 def scan_returns(rewards, mask, gamma):

@@ -5,7 +5,7 @@ import dataclasses
 import pytest
 
 from gymlab import agents
-from gymlab.experiments import presets
+from gymlab.configs import presets
 
 
 @pytest.mark.parametrize("name", agents.ALGORITHMS)

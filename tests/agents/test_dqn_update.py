@@ -4,7 +4,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gymlab.agents import base, dqn
+from gymlab.agents.core import trainer as base
+from gymlab.agents.dqn import loop as dqn
 
 
 def _nets():

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from gymlab import agents
-from gymlab.agents import keys
-from gymlab.experiments import backend
+from gymlab.agents.core import keys
+from gymlab.configs import algorithms as backend
 
 SEEDS = [0, 1, 7, 12345, 2**31 - 1, 2**31, 2**32 - 1, 2**32, 2**40 + 5, 2**63 - 1]
 

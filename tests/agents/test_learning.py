@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from gymlab import agents
-from gymlab.agents import batch
-from gymlab.experiments import presets
+from gymlab.agents.core import batch
+from gymlab.configs import presets
 
 pytestmark = pytest.mark.slow
 

@@ -5,16 +5,18 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gymlab.agents import losses, networks
+from gymlab.agents.dqn import losses as dqn_losses
+from gymlab.agents.reinforce import losses as rf_losses
+from gymlab.agents.core import networks
 
 
 def test_discounted_returns_by_hand_and_padding_ignored():
     r = jnp.array([1.0, 2.0, 3.0, 99.0, 99.0])
     mask = jnp.array([True, True, True, False, False])
-    g = losses.discounted_returns(r, mask, 0.5)
+    g = rf_losses.discounted_returns(r, mask, 0.5)
     # G_2 = 3, G_1 = 2 + 0.5*3 = 3.5, G_0 = 1 + 0.5*3.5 = 2.75
     np.testing.assert_allclose(g, [2.75, 3.5, 3.0, 0.0, 0.0])
-    np.testing.assert_allclose(losses.discounted_returns(r, mask, 1.0), [6.0, 5.0, 3.0, 0.0, 0.0])
+    np.testing.assert_allclose(rf_losses.discounted_returns(r, mask, 1.0), [6.0, 5.0, 3.0, 0.0, 0.0])
 
 
 def test_reinforce_losses_and_gradients_on_a_tiny_episode():
@@ -27,7 +29,7 @@ def test_reinforce_losses_and_gradients_on_a_tiny_episode():
 
     def policy_loss(theta, discount_t):
         log_prob = jax.nn.log_softmax(theta)[actions]
-        return losses.reinforce_losses(log_prob, value, returns, mask, gamma, discount_t)[0]
+        return rf_losses.reinforce_losses(log_prob, value, returns, mask, gamma, discount_t)[0]
 
     theta = jnp.zeros(2)
     # loss = -sum_t gamma^t delta_t ln pi(a_t) = -(1*2 + 0.5*1 + 0.25*0) * ln(1/2)
@@ -40,7 +42,7 @@ def test_reinforce_losses_and_gradients_on_a_tiny_episode():
 
     def value_loss(w):
         v = w * jnp.ones(3)
-        return losses.reinforce_losses(jnp.zeros(3), v, returns, mask, gamma, True)[1]
+        return rf_losses.reinforce_losses(jnp.zeros(3), v, returns, mask, gamma, True)[1]
 
     # value_loss = sum delta^2 / 2 = (4 + 1 + 0) / 2; d/dw = -sum delta = -3 (the book's w-step is +alpha*3)
     np.testing.assert_allclose(value_loss(1.0), 2.5)
@@ -51,8 +53,8 @@ def test_reinforce_padding_steps_do_not_change_losses():
     log_prob = jnp.array([-0.1, -0.7, -2.0, -5.0])
     value = jnp.array([0.5, 0.2, 0.1, 40.0])
     returns = jnp.array([2.0, 1.0, 0.0, 0.0])
-    full = losses.reinforce_losses(log_prob[:2], value[:2], returns[:2], jnp.array([True, True]), 1.0, True)
-    padded = losses.reinforce_losses(log_prob, value, returns, jnp.array([True, True, False, False]), 1.0, True)
+    full = rf_losses.reinforce_losses(log_prob[:2], value[:2], returns[:2], jnp.array([True, True]), 1.0, True)
+    padded = rf_losses.reinforce_losses(log_prob, value, returns, jnp.array([True, True, False, False]), 1.0, True)
     np.testing.assert_allclose(full, padded)
 
 
@@ -62,21 +64,21 @@ def test_td_target_bootstraps_through_truncation_only_when_asked(bootstrap, expe
     q_next = jnp.array([2.0, 2.0, 2.0])
     terminated = jnp.array([True, False, False])
     truncated = jnp.array([False, False, True])
-    y = losses.td_target(reward, q_next, terminated, truncated, 0.9, bootstrap)
+    y = dqn_losses.td_target(reward, q_next, terminated, truncated, 0.9, bootstrap)
     np.testing.assert_allclose(y, expected, rtol=1e-6)
 
 
 def test_huber_matches_smooth_l1():
     x = jnp.array([-3.0, -1.0, -0.5, 0.0, 0.5, 2.0])
-    np.testing.assert_allclose(losses.huber(x), [2.5, 0.5, 0.125, 0.0, 0.125, 1.5])
+    np.testing.assert_allclose(dqn_losses.huber(x), [2.5, 0.5, 0.125, 0.0, 0.125, 1.5])
 
 
 def test_soft_update():
     target = {"w": jnp.array([0.0, 10.0])}
     online = {"w": jnp.array([1.0, 0.0])}
-    out = losses.soft_update(target, online, 0.25)
+    out = dqn_losses.soft_update(target, online, 0.25)
     np.testing.assert_allclose(out["w"], [0.25, 7.5])
-    np.testing.assert_allclose(losses.soft_update(target, online, 1.0)["w"], online["w"])
+    np.testing.assert_allclose(dqn_losses.soft_update(target, online, 1.0)["w"], online["w"])
 
 
 def test_mlp_init_like_pytorch_and_flops():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gymlab import agents
-from gymlab.agents import reinforce
+from gymlab.agents.reinforce import loop as reinforce
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from gymlab.agents import dqn, replay
-from gymlab.experiments import presets
+from gymlab.agents.dqn import loop as dqn
+from gymlab.agents.dqn import replay
+from gymlab.configs import presets
 
 
 def _add(memory, i):

@@ -1,4 +1,4 @@
-"""agents/torch_optim.py against torch.optim's own trajectories (src/gymlab/experiments/data/torch_optim.npz,
+"""agents/torch_optim.py against torch.optim's own trajectories (src/gymlab/faithfulness/data/torch_optim.npz,
 made by tests/fixtures/make_torch_optim_fixtures.py with torch 2.13 CPU, read by experiments.optim_check):
 <= 1e-6 absolute over all 405 steps of a gradient sequence whose scale changes (5 steps of 3, 200 of 0.3,
 200 of 1), for every option."""
@@ -9,9 +9,10 @@ import numpy as np
 import optax
 import pytest
 
-from gymlab.agents import base, torch_optim
-from gymlab.experiments import optim_check
-from gymlab.experiments.optim_check import build, max_error, run
+from gymlab.agents.core import trainer as base
+from gymlab.agents.core import torch_optim
+from gymlab.faithfulness import optim_check
+from gymlab.faithfulness.optim_check import build, max_error, run
 
 DATA = optim_check.fixture()["arrays"]
 OPTIONS = optim_check.fixture()["options"]

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from gymlab import agents
-from gymlab.agents import batch, dqn, reinforce
+from gymlab.agents.core import batch
+from gymlab.agents.dqn import loop as dqn
+from gymlab.agents.reinforce import loop as reinforce
 
 ENV = "CartPole-v0"
 
@@ -114,7 +116,7 @@ def test_make_train_and_greedy_action(trainer):
 
 def test_reinforce_acrobot_run_has_the_same_bits_with_5_or_20_runs():
     # Acrobot's 6-wide input is where vmaps of different widths rounded differently (before fixed groups)
-    from gymlab.experiments.presets import get_preset
+    from gymlab.configs.presets import get_preset
 
     trainer = agents.get("reinforce").make_trainer(get_preset("reinforce", "Acrobot-v1"), "Acrobot-v1")
     bt = batch.BatchedTrainer(trainer)

@@ -11,7 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 import fake_algo  # noqa: E402
 
-from gymlab.experiments import backend  # noqa: E402
+from gymlab.configs import algorithms as backend  # noqa: E402
 
 
 
@@ -71,7 +71,7 @@ def cli(capsys):
 @pytest.fixture(scope="session")
 def trained_dir(tmp_path_factory) -> Path:
     """A complete real REINFORCE folder: 2 runs × 6 episodes on CartPole-v0."""
-    from gymlab.experiments.config import resolve_config
+    from gymlab.configs.experiment import resolve_config
     from gymlab.experiments.runner import run_experiment
 
     out = tmp_path_factory.mktemp("trained") / "reinforce"

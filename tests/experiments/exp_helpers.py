@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from gymlab.experiments import results
+from gymlab.store import results
 
 
 def snapshot(folder):

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from gymlab.envs.specs import get_spec
-from gymlab.experiments import claims
+from gymlab.stats import claims
 
 
 def _records(lengths, finite=None):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from gymlab.errors import GymlabError
-from gymlab.experiments.config import config_differences, parse_set, resolve_config
+from gymlab.configs.experiment import config_differences, parse_set, resolve_config
 
 
 def test_defaults_and_the_resolved_shape(fake):
@@ -28,7 +28,7 @@ def test_precedence_preset_then_file_then_set(fake, tmp_path):
 
 
 def test_a_saved_config_file_resolves_to_itself(fake, tmp_path):
-    from gymlab.experiments._io import write_yaml
+    from gymlab.store.files import write_yaml
 
     cfg = resolve_config("fake", "CartPole-v0", overrides=[("hidden", "8,8"), ("runs", "3")])
     write_yaml(tmp_path / "config.yaml", cfg)

@@ -8,9 +8,9 @@ import json
 import pytest
 
 from gymlab.errors import GymlabError
-from gymlab.experiments import results
-from gymlab.experiments.config import resolve_config
-from gymlab.experiments.errors import TrainingInterrupted
+from gymlab.store import results
+from gymlab.configs.experiment import resolve_config
+from gymlab.errors import TrainingInterrupted
 from gymlab.experiments.runner import folder_status, run_experiment
 
 from exp_helpers import assert_same_results, snapshot

@@ -91,9 +91,9 @@ def test_killed_while_saving_a_checkpoint_then_resumed(reference, tmp_path):
 
 def test_uneven_runs_over_devices_resume_bit_identical(tmp_path, monkeypatch):
     """3 runs on 2 host devices (BatchedTrainer pads): a resumed run still equals an uninterrupted one."""
-    from gymlab.experiments import backend
-    from gymlab.experiments.config import resolve_config
-    from gymlab.experiments.errors import TrainingInterrupted
+    from gymlab.configs import algorithms as backend
+    from gymlab.configs.experiment import resolve_config
+    from gymlab.errors import TrainingInterrupted
     from gymlab.experiments.runner import run_experiment
 
     config = resolve_config("reinforce", "CartPole-v0",

@@ -15,8 +15,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gymlab.experiments import records as records_mod
-from gymlab.experiments import results, stats, summary
+from gymlab.store import records as records_mod
+from gymlab.store import results
+from gymlab.stats import core as stats
+from gymlab.stats import summary
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "report"))
 from conftest import synthetic_records  # noqa: E402  (tests/report's learning curves)

@@ -6,9 +6,9 @@ from __future__ import annotations
 import pytest
 
 from gymlab.errors import GymlabError
-from gymlab.experiments import results
-from gymlab.experiments.config import resolve_config
-from gymlab.experiments.errors import TrainingInterrupted
+from gymlab.store import results
+from gymlab.configs.experiment import resolve_config
+from gymlab.errors import TrainingInterrupted
 from gymlab.experiments.runner import run_experiment
 from gymlab.experiments.tensorboard import export_tensorboard, run_dir
 

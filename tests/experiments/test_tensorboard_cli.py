@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from exp_helpers import assert_events_match_records
 
-from gymlab.experiments import results
+from gymlab.store import results
 
 FAKE = ["train", "fake", "CartPole-v0", "--runs", "2", "--set", "chunk_episodes=2", "--quiet"]
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from gymlab.experiments import units
-from gymlab.experiments.errors import ExperimentError
+from gymlab.backends import units
+from gymlab.errors import ExperimentError
 
 
 @pytest.mark.parametrize("runs,workers,size", [(20, 2, 5), (20, 3, 5), (23, 4, 5), (4, 8, 1), (7, 2, 2), (1, 5, 10)])
@@ -18,7 +18,7 @@ def test_units_cover_every_run_once_in_whole_granules(runs, workers, size):
 
 
 def test_granules_hold_whole_vmap_groups_per_device():
-    from gymlab.agents.batch import VMAP_GROUP
+    from gymlab.agents.core.batch import VMAP_GROUP
 
     assert units.granule("vmap", 2) == 2 * VMAP_GROUP and units.granule("map", 2) == 2
 
@@ -40,7 +40,7 @@ def test_a_sweep_group_is_split_into_units_of_whole_cells_unless_that_leaves_few
 
 
 def test_the_compile_group_ignores_runs_episodes_and_seed():
-    from gymlab.experiments.config import resolve_config
+    from gymlab.configs.experiment import resolve_config
 
     a = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "3"), ("seed", "1")])
     b = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "5"), ("episodes", "7")])

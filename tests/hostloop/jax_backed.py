@@ -12,7 +12,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gymlab import envs
-from gymlab.agents.hostloop import seed_to_key
+from gymlab.agents.host.trainers import seed_to_key
 
 ID = "hostloop-test/JaxCartPole-v0"
 

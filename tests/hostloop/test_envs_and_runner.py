@@ -9,10 +9,13 @@ import pytest
 from gymnasium import spaces
 
 from gymlab import agents
-from gymlab.agents import hostloop
+from gymlab.agents.host import trainers as hostloop
 from gymlab.envs.specs import get_spec
 from gymlab.errors import GymlabError
-from gymlab.experiments import config, errors, runner, validate
+from gymlab.experiments import runner
+from gymlab.configs import experiment as config
+from gymlab import errors
+from gymlab.faithfulness import validate
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*CartPole-v0 is out of date")
 REINFORCE = agents.get("reinforce").Config()
@@ -72,7 +75,7 @@ def _exp(episodes=4, chunk=2):
 def test_the_runner_trains_resumes_bit_identically_and_writes_the_usual_folder(tmp_path, monkeypatch):
     runner.run_experiment(_exp(), tmp_path / "whole", progress=False, quiet=True)
     # interrupt after the first chunk, then resume with the same command
-    from gymlab.agents.host_reinforce import ReinforceHostLoop
+    from gymlab.agents.host.reinforce import ReinforceHostLoop
 
     calls = {"n": 0}
     original = ReinforceHostLoop.run_episodes
@@ -111,7 +114,8 @@ def test_validate_reports_both_sides_and_the_speed_ratio(tmp_path):
 
 
 def test_evaluate_and_render_a_gymnasium_folder(tmp_path):
-    from gymlab.experiments import evaluate, render
+    from gymlab.evaluation import evaluate
+    from gymlab.evaluation import render
 
     runner.run_experiment(_exp(episodes=2, chunk=2), tmp_path / "run", progress=False, quiet=True)
     table = evaluate.evaluate(tmp_path / "run", episodes=3, seed=1)

@@ -11,7 +11,8 @@ import pytest
 import jax_backed
 from conftest import keys, tree_equal
 from gymlab import agents
-from gymlab.agents import batch, hostloop
+from gymlab.agents.core import batch
+from gymlab.agents.host import trainers as hostloop
 
 CONFIGS = {
     "reinforce": agents.get("reinforce").Config(),

@@ -7,8 +7,9 @@ import pytest
 
 from conftest import keys, tree_equal
 from gymlab import agents
-from gymlab.agents import hostloop
-from gymlab.experiments import _io, _trees
+from gymlab.agents.host import trainers as hostloop
+from gymlab.store import files as _io
+from gymlab.store import trees as _trees
 
 ENV = "gymnasium:CartPole-v0"
 pytestmark = pytest.mark.filterwarnings("ignore:.*CartPole-v0 is out of date")

@@ -1,7 +1,7 @@
 """gymlab's DQN update against the PyTorch tutorial's optimize_model + soft update: the same initial
 weights and the same 200 mini-batches give the same online and target parameters (within 1e-5), for
 both envs' widths, AMSGrad on and off, and every gradient clipping mode (the cases and the comparison:
-gymlab.experiments.parity, which the reproduction's faithfulness record also measures)."""
+gymlab.faithfulness.parity, which the reproduction's faithfulness record also measures)."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import dataclasses
 
 import pytest
 
-from gymlab.agents import dqn
-from gymlab.experiments import parity
-from gymlab.experiments.presets import get_preset
+from gymlab.agents.dqn import loop as dqn
+from gymlab.faithfulness import parity
+from gymlab.configs.presets import get_preset
 from gymlab.reference import dqn as ref_dqn
 
 CASES = parity.dqn_cases()

@@ -9,7 +9,7 @@ import pytest
 import scipy.stats
 import torch
 
-from gymlab.agents import networks
+from gymlab.agents.core import networks
 
 
 @pytest.mark.parametrize("fan_in,fan_out", [(4, 64), (64, 64), (6, 128), (128, 128), (128, 3)])

@@ -2,10 +2,10 @@
 modules in double): DQN mini-batches of 128 and REINFORCE episodes of the env's full length.
 
 In float32 these sizes cannot be compared over 200 updates: a ReLU pre-activation that rounds to opposite
-signs in XLA and in torch becomes a weight step of ~lr (see gymlab.experiments.parity). In float64 the
+signs in XLA and in torch becomes a weight step of ~lr (see gymlab.faithfulness.parity). In float64 the
 two sides part by ~1e-15 per update, so such a flip is vanishingly rare and the formulas are shown equal
 at the study's sizes far below any difference a formula would make (optax's AMSGrad: > 1e-5). The cases
-and the comparison are gymlab.experiments.parity's, run here at the study's sizes.
+and the comparison are gymlab.faithfulness.parity's, run here at the study's sizes.
 """
 
 from __future__ import annotations
@@ -17,9 +17,10 @@ import numpy as np
 import optax
 import pytest
 
-from gymlab.agents import base, reinforce
-from gymlab.experiments import parity
-from gymlab.experiments.presets import get_preset
+from gymlab.agents.core import trainer as base
+from gymlab.agents.reinforce import loop as reinforce
+from gymlab.faithfulness import parity
+from gymlab.configs.presets import get_preset
 
 TOL = 1e-10  # measured: <= 1.3e-15 in every case below (DQN and REINFORCE, both envs)
 

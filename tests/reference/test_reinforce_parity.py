@@ -1,6 +1,6 @@
 """gymlab's REINFORCE update against the PyTorch reference's: the same initial weights and the same 200
 episodes give the same policy and value parameters (within 1e-5), for both envs' widths, Adam and SGD,
-and the gamma^t factor on and off (the cases and the comparison: gymlab.experiments.parity)."""
+and the gamma^t factor on and off (the cases and the comparison: gymlab.faithfulness.parity)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from gymlab.experiments import parity
+from gymlab.faithfulness import parity
 from gymlab.reference import reinforce as ref_reinforce
 
 CASES = parity.reinforce_cases()
@@ -29,7 +29,7 @@ def test_every_option_is_a_case():
 
 
 def test_discounted_returns_match_gymlab():
-    from gymlab.agents import losses
+    from gymlab.agents.reinforce import losses
 
     rewards = np.random.default_rng(1).normal(size=50).astype(np.float32)
     ours = losses.discounted_returns(jnp.asarray(rewards), jnp.ones(50, bool), 0.97)

@@ -9,7 +9,9 @@ import pandas as pd
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.experiments import reference_runs, results, validate
+from gymlab.faithfulness import reference_runs
+from gymlab.store import results
+from gymlab.faithfulness import validate
 
 
 def test_validate_writes_a_results_folder_and_the_verdict(tmp_path):

@@ -93,7 +93,7 @@ def constant():
 
 def _sweep_rows(records: pd.DataFrame, env: str, cell: str, phase: str, values: dict) -> pd.DataFrame:
     """sweep.parquet rows of one cell's records, as the sweep documents them (docs/architecture.md)."""
-    from gymlab.experiments import stats
+    from gymlab.stats import core as stats
 
     spec = get_spec(env)
     table = stats.run_table(records, spec)
@@ -137,7 +137,7 @@ def write_sweep(path: Path, algo: str, env: str, grid: dict[str, list], level, r
     (common random numbers); the confirm phase re-runs the top cells with another seed."""
     import itertools
 
-    from gymlab.experiments import stats
+    from gymlab.stats import core as stats
 
     keys = list(grid)
     cells = [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]

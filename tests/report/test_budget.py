@@ -8,10 +8,10 @@ import pandas as pd
 import pytest
 
 from gymlab.errors import GymlabError
-from gymlab.experiments import stats
+from gymlab.stats import core as stats
 from gymlab.plots.budget import budget_curve, budget_figure, budget_grid, budget_reached
-from gymlab.plots.folders import load_experiment
-from gymlab.plots.sweep_scores import _prob_better
+from gymlab.store.folders import load_experiment
+from gymlab.stats.sweep_read import _prob_better
 from gymlab.report.budget import budget_section
 
 

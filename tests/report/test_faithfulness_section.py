@@ -13,7 +13,9 @@ import pytest
 from typer.testing import CliRunner
 
 from gymlab.errors import GymlabError
-from gymlab.experiments import _io, faithfulness, validate
+from gymlab.store import files as _io
+from gymlab.faithfulness import record as faithfulness
+from gymlab.faithfulness import validate
 from gymlab.report.build import write_report
 from gymlab.report.render import number
 
@@ -35,7 +37,7 @@ def record_path(tmp_path_factory, folders):
     _io.write_json(folder / "validation.json", validate.compare_folders(ours, theirs, other="pytorch"))
     record = faithfulness.measure(faithfulness.collect_validations(out), parity=False)
     if HAS_TORCH:
-        from gymlab.experiments import parity
+        from gymlab.faithfulness import parity
 
         record["parity"] = faithfulness.measure_parity([parity.dqn_cases()[0], parity.reinforce_cases()[0]])
     return faithfulness.write(_io.json_safe(record), out)

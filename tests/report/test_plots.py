@@ -6,7 +6,7 @@ import pytest
 
 from gymlab.errors import GymlabError
 from gymlab.plots.figures import figure_plan, plot_folders
-from gymlab.plots.folders import config_differences, load_experiments
+from gymlab.store.folders import config_differences, load_experiments
 
 PNG_MAGIC, PDF_MAGIC = b"\x89PNG", b"%PDF"
 

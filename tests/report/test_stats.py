@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from gymlab.envs.specs import EnvSpec, get_spec
-from gymlab.experiments import stats
+from gymlab.stats import core as stats
 
 CARTPOLE, ACROBOT = get_spec("CartPole-v0"), get_spec("Acrobot-v1")
 

@@ -11,7 +11,7 @@ import scipy.stats
 from matplotlib.collections import PathCollection
 
 from gymlab.plots.sweep import heatmap_figure, is_rate, plot_sweep, sensitivity_figure, top_curves_figure
-from gymlab.plots.sweep_folder import load_sweep
+from gymlab.store.sweep_folder import load_sweep
 
 PNG_MAGIC, PDF_MAGIC = b"\x89PNG", b"%PDF"
 

@@ -16,7 +16,7 @@ import typer
 import yaml
 from typer.testing import CliRunner
 
-from gymlab.experiments import stats
+from gymlab.stats import core as stats
 from gymlab.report.build import write_report
 from gymlab.cli.report import register
 

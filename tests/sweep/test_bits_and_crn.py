@@ -8,8 +8,10 @@ import pytest
 from sweep_helpers import DQN_SETS, RF_SETS
 
 from exp_helpers import assert_same_results
-from gymlab.experiments import results, runner, sweep
-from gymlab.experiments.config import parse_set, resolve_config
+from gymlab.experiments import runner
+from gymlab.store import results
+from gymlab.sweeps import run as sweep
+from gymlab.configs.experiment import parse_set, resolve_config
 
 CASES = {
     "dqn": ("lr", ["1e-3", "3e-4"], DQN_SETS),
@@ -50,7 +52,7 @@ def test_every_cell_uses_the_same_run_keys(swept):
 
 def test_rerun_of_a_complete_sweep_trains_nothing_and_gives_the_same_table(swept, monkeypatch):
     algo, key, values, sets, out, made = swept
-    from gymlab.experiments import backend
+    from gymlab.configs import algorithms as backend
 
     monkeypatch.setattr(backend, "batched", lambda t: pytest.fail("trained again"))
     again = sweep.run_sweep(algo, "CartPole-v0", out, grid={key: values}, overrides=sets, progress=False, quiet=True)
@@ -61,8 +63,9 @@ def test_other_values_of_a_group_lower_to_the_same_program():
     """The compiled chunk's HLO (the persistent cache's key) does not depend on the numeric values."""
     import jax
 
-    from gymlab.agents import batch, dqn
-    from gymlab.experiments import backend
+    from gymlab.agents.core import batch
+    from gymlab.agents.dqn import loop as dqn
+    from gymlab.configs import algorithms as backend
 
     texts = []
     for lr, gamma in ((1e-3, 0.99), (3.7e-4, 0.5)):

@@ -44,7 +44,7 @@ def test_spec_file_problems_are_refused(capsys, tmp_path):
 
 
 def test_spec_file_and_options_resolve_alike():
-    from gymlab.experiments import sweep_spec
+    from gymlab.sweeps import spec as sweep_spec
 
     req = sweep_spec.SweepRequest("dqn", "CartPole-v0", grid={"lr": ["1e-3", "2e-3"]}, overrides=[("runs", "3")])
     by_options = sweep_spec.resolve_spec(req)
@@ -58,7 +58,7 @@ def test_spec_file_and_options_resolve_alike():
 
 
 def test_structural_grid_makes_compile_groups():
-    from gymlab.experiments import sweep_spec
+    from gymlab.sweeps import spec as sweep_spec
 
     spec = sweep_spec.resolve_spec(sweep_spec.SweepRequest(
         "dqn", "CartPole-v0", grid={"hidden": ["16x16", "32"], "lr": ["1e-3", "2e-3"]}))

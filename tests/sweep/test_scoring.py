@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gymlab.experiments import sweep_score
+from gymlab.stats import sweep_scores as sweep_score
 
 
 def rows_of(cells: dict[str, list[float]], solved=None, finite=None) -> pd.DataFrame:
@@ -69,8 +69,10 @@ def test_run_rows_from_records():
 
 
 def test_confirm_runs_use_keys_disjoint_from_the_search_keys(tmp_path):
-    from gymlab.experiments import backend, results, sweep
-    from gymlab.experiments.config import parse_set
+    from gymlab.configs import algorithms as backend
+    from gymlab.store import results
+    from gymlab.sweeps import run as sweep
+    from gymlab.configs.experiment import parse_set
 
     made = sweep.run_sweep("reinforce", "CartPole-v0", tmp_path / "s", grid={"lr_policy": ["1e-3", "3e-3"]},
                            overrides=parse_set(["hidden=8", "chunk_episodes=2"]) + [("runs", "2"), ("episodes", "2")],

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from sweep_helpers import assert_refused
 
-from gymlab.experiments import sweep_spec
+from gymlab.sweeps import spec as sweep_spec
 
 BASE = ["sweep", "reinforce", "CartPole-v0", "--runs", "2", "--episodes", "2", "--quiet"]
 

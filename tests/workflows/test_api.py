@@ -12,8 +12,9 @@ import pytest
 from matplotlib.figure import Figure
 
 import gymlab
-from gymlab.experiments import evaluate, results
-from gymlab.experiments.config import resolve_config
+from gymlab.evaluation import evaluate
+from gymlab.store import results
+from gymlab.configs.experiment import resolve_config
 
 from exp_helpers import assert_events_match_records, assert_same_results
 

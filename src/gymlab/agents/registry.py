@@ -23,15 +23,15 @@ class Algorithm:
 
     @property
     def module(self) -> ModuleType:
-        """The JAX module (`gymlab.agents.dqn` or `.reinforce`): trainer classes, make_trainer."""
-        return importlib.import_module(f"gymlab.agents.{self.name}")
+        """The JAX module (`gymlab.agents.dqn.loop` or `gymlab.agents.reinforce.loop`): the trainer, make_trainer."""
+        return importlib.import_module(f"gymlab.agents.{self.name}.loop")
 
     def make_trainer(self, config: Any, env_id: str) -> Any:
         """The trainer of `config` on `env_id`: compiled, or a host loop for gymnasium:<id>."""
         from gymlab.envs.specs import is_gymnasium
 
         if is_gymnasium(env_id):
-            from gymlab.agents import hostloop
+            from gymlab.agents.host import trainers as hostloop
 
             return hostloop.make_trainer(config, env_id)
         return self.module.make_trainer(config, env_id)
@@ -45,5 +45,5 @@ def get(name: str) -> Algorithm:
     """The algorithm `name` ("dqn" or "reinforce"); ValueError naming the known ones."""
     if name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
-    config_module = importlib.import_module(f"gymlab.agents.{name}_config")
+    config_module = importlib.import_module(f"gymlab.agents.{name}.config")
     return Algorithm(name, config_module.Config)

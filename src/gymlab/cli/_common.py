@@ -42,7 +42,7 @@ def user_errors(command):
 
     @functools.wraps(command)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from gymlab.experiments.errors import TrainingInterrupted
+        from gymlab.errors import TrainingInterrupted
 
         try:
             return command(*args, **kwargs)
@@ -74,7 +74,7 @@ def jax_command(command):
 
 def emit_json(obj: Any) -> None:
     """`obj` as JSON on stdout (NaN and infinities as null)."""
-    from gymlab.experiments._io import json_safe
+    from gymlab.store.files import json_safe
 
     typer.echo(json.dumps(json_safe(obj), indent=2))
 

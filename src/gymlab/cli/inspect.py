@@ -19,8 +19,8 @@ def evaluate(
 ) -> None:
     """Greedy evaluation of every run's final parameters: a per-run table and the mean."""
     from gymlab.envs.specs import get_spec
-    from gymlab.experiments.config import load_yaml_config
-    from gymlab.experiments.evaluate import evaluate as run_evaluation
+    from gymlab.configs.experiment import load_yaml_config
+    from gymlab.evaluation.evaluate import evaluate as run_evaluation
 
     with status(f"evaluating {path} ({episodes} episodes per run)", quiet or json_out):
         table = run_evaluation(path, episodes=episodes, seed=seed)
@@ -50,7 +50,7 @@ def render(
     quiet: Quiet = False,
 ) -> None:
     """A video of one greedy episode of a trained run (needs the render extra)."""
-    from gymlab.experiments.render import render as render_video
+    from gymlab.evaluation.render import render as render_video
 
     with status(f"rendering run {run} of {path}", quiet):
         frames = render_video(path, out, run=run, seed=seed, fps=fps)
@@ -67,7 +67,7 @@ def presets(
     from rich.console import Console
     from rich.table import Table
 
-    from gymlab.experiments import presets as presets_mod
+    from gymlab.configs import presets as presets_mod
 
     rows = [r for r in presets_mod.list_presets()
             if (algo is None or r["algo"] == algo) and (env is None or r["env"] == env)]

@@ -33,7 +33,7 @@ def reproduce(
     quiet: Quiet = False,
 ) -> None:
     """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
-    from gymlab.experiments import units
+    from gymlab.backends import units
     from gymlab.workflows.reproduce import reproduce as run_reproduction
 
     with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:

@@ -50,9 +50,11 @@ def register(app: typer.Typer) -> None:
         json_out: Annotated[bool, typer.Option("--json", help="Print ranking.json on stdout.")] = False,
     ) -> None:
         """Train every cell of a grid or random search (one compiled program per structure), rank the cells."""
-        from gymlab.experiments import sweep as sweep_mod
-        from gymlab.experiments import sweep_score, sweep_spec, units
-        from gymlab.experiments.config import parse_set
+        from gymlab.sweeps import run as sweep_mod
+        from gymlab.stats import sweep_scores as sweep_score
+        from gymlab.sweeps import spec as sweep_spec
+        from gymlab.backends import units
+        from gymlab.configs.experiment import parse_set
 
         resolved = sweep_mod.resolve(  # bad input is refused before any backend starts
             algo, env, grid=sweep_spec.parse_grid(grid or []), random=random,

@@ -36,8 +36,11 @@ def train(
     json_out: Json = False,
 ) -> None:
     """Train ALGO on ENV for several runs; results, checkpoints and resume in --out; then the result table."""
-    from gymlab.experiments import _io, results, runner, units
-    from gymlab.experiments.config import parse_set, resolve_config
+    from gymlab.experiments import runner
+    from gymlab.store import files as _io
+    from gymlab.store import results
+    from gymlab.backends import units
+    from gymlab.configs.experiment import parse_set, resolve_config
 
     overrides = parse_set(set_ or [])
     overrides += [(k, v) for k, v in (("runs", runs), ("episodes", episodes), ("seed", seed)) if v is not None]
@@ -64,7 +67,7 @@ def train(
 
 def _saved_episodes(out: Path) -> Any:
     """The episode budget in `out`'s config.yaml (None if unreadable: the runner reports that)."""
-    from gymlab.experiments.config import load_yaml_config
+    from gymlab.configs.experiment import load_yaml_config
 
     try:
         return load_yaml_config(out / "config.yaml").get("episodes")

@@ -28,7 +28,7 @@ def validate(
 ) -> None:
     """Train a preset on gymlab's compiled ENV and on gymnasium:ENV (or the PyTorch reference); do the
     outcomes agree?"""
-    from gymlab.experiments.validate import validate as run_validation
+    from gymlab.faithfulness.validate import validate as run_validation
 
     report = run_validation(algo, env, preset, runs, episodes, seed, out=out, quiet=quiet or json_out,
                             reference=reference, reference_runs=reference_runs, workers=workers)
@@ -50,7 +50,7 @@ def faithfulness(
 ) -> None:
     """Measure how close gymlab is to PyTorch: optimizers against torch.optim's recorded steps, update
     parity with the PyTorch reference, and the verdicts of `validate --reference pytorch` runs."""
-    from gymlab.experiments import faithfulness as fm
+    from gymlab.faithfulness import record as fm
 
     record = fm.measure(fm.collect_validations(out, validation or ()), parity=parity)
     path = fm.write(record, out)

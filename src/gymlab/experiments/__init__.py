@@ -1,6 +1,6 @@
 """Experiments: presets, the chunked resumable runner, results folders on disk, evaluation, statistics.
 
-    from gymlab.experiments.config import resolve_config
+    from gymlab.configs.experiment import resolve_config
     from gymlab.experiments.runner import run_experiment
     from gymlab.experiments import results
 
@@ -11,7 +11,7 @@
 
 Sweeps (every cell of a grid or random search x every run, one compiled program per structure)::
 
-    from gymlab.experiments.sweep import run_sweep
+    from gymlab.sweeps.run import run_sweep
     made = run_sweep("dqn", "CartPole-v0", "sweeps/lr", grid={"lr": [1e-4, 5e-4, 1e-3]},
                      overrides=[("runs", "20"), ("episodes", "500")], confirm=2)
     made["ranking"], made["rows"]                 # ranking.json, sweep.parquet (a DataFrame)

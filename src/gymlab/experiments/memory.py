@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
-from gymlab.experiments.errors import ExperimentError
+from gymlab.errors import ExperimentError
 
 RUNTIME_BYTES = 256 * 2**20  # Python, JAX and XLA themselves
 RECORD_BYTES = 3 * 9 * 8  # one episode's row: 9 columns, at most 8 bytes each, in ~3 copies

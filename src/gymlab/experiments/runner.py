@@ -20,12 +20,17 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.experiments import _io, _lock, _trees, continuation, records as records_mod, units
-from gymlab.experiments import backend as backend_mod
-from gymlab.experiments import config as config_mod
+from gymlab.store import files as _io
+from gymlab.store import lock as _lock
+from gymlab.store import trees as _trees
+from gymlab.store import continuation
+from gymlab.store import records as records_mod
+from gymlab.backends import units
+from gymlab.configs import algorithms as backend_mod
+from gymlab.configs import experiment as config_mod
 from gymlab.experiments import memory
-from gymlab.experiments.errors import ExperimentError, TrainingInterrupted, first_line
-from gymlab.experiments.metadata import CompileClock, experiment_metadata, now
+from gymlab.errors import ExperimentError, TrainingInterrupted, first_line
+from gymlab.store.metadata import CompileClock, experiment_metadata, now
 from gymlab.experiments.progress import Say, progress_bar
 
 CHECKPOINT_DIR = "checkpoint"
@@ -280,7 +285,8 @@ def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Pro
             boundary: tuple[dict[str, np.ndarray], int] | None, wall: float, compile_s: float) -> None:
     """Write the final files (the continuation state at the last chunk boundary, metadata last, marking
     the folder complete) and drop the checkpoint."""
-    from gymlab.experiments import results, summary
+    from gymlab.store import results
+    from gymlab.stats import summary
 
     host = _device_get(carries)
     params_dir = out / "params"

@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.experiments import _io
-from gymlab.experiments import config as config_mod
-from gymlab.experiments.errors import ExperimentError
+from gymlab.store import files as _io
+from gymlab.configs import experiment as config_mod
+from gymlab.errors import ExperimentError
 
 METRICS = ("length", "return", "loss", "value_mean", "epsilon")
 AXES = ("episode", "env_steps")  # tag prefixes: step = episode index, step = cum_steps
@@ -142,7 +142,7 @@ def export_tensorboard(results_dir: str | Path, out: str | Path) -> Path:
     Safe to repeat, and to point at the folder a training run wrote with `tensorboard=out`: only
     episodes that are not there yet are added.
     """
-    from gymlab.experiments import results
+    from gymlab.store import results
 
     res = results.load(results_dir)
     log = TensorBoardLog(out, res.config)

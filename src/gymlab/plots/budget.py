@@ -18,9 +18,9 @@ from matplotlib.lines import Line2D
 
 from gymlab.envs.specs import get_spec
 from gymlab.errors import GymlabError
-from gymlab.experiments import stats
+from gymlab.stats import core as stats
 from gymlab.plots.figures import save_figure
-from gymlab.plots.folders import Experiment, display_name
+from gymlab.store.folders import Experiment, display_name
 
 BUDGET_POINTS = 40
 

@@ -19,8 +19,8 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from gymlab.envs.specs import get_spec
-from gymlab.experiments import stats
-from gymlab.plots.folders import Experiment, difference_labels, display_name, load_experiments
+from gymlab.stats import core as stats
+from gymlab.store.folders import Experiment, difference_labels, display_name, load_experiments
 
 BANDS = {"std": "±1 std over runs", "se": "±1 standard error", "ci": "95% CI of the mean (t)"}
 DPI = 120
@@ -135,7 +135,7 @@ def plot_folders(dirs: Sequence[str | PathLike], out_dir: str | PathLike, band: 
     """Figures (PNG and PDF) of the results folders `dirs` into `out_dir`; the paths written. A sweep
     folder (one holding sweep.yaml) gets the sweep figures of `gymlab.plots.sweep`."""
     from gymlab.plots.sweep import plot_sweep  # it draws with this module's helpers
-    from gymlab.plots.sweep_folder import is_sweep
+    from gymlab.store.sweep_folder import is_sweep
 
     sweeps = [d for d in dirs if is_sweep(d)]
     plain = [d for d in dirs if not is_sweep(d)]

@@ -23,9 +23,9 @@ from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import NullFormatter
 
 from gymlab.plots.figures import _slug, curves_figure, save_figure
-from gymlab.plots.folders import display_name, load_experiment
-from gymlab.plots.sweep_folder import Sweep, as_number, load_sweep
-from gymlab.plots.sweep_scores import Scored, score_sweep
+from gymlab.store.folders import display_name, load_experiment
+from gymlab.store.sweep_folder import Sweep, as_number, load_sweep
+from gymlab.stats.sweep_read import Scored, score_sweep
 
 TOP_CELLS = 4
 CHOSEN, PRESET = "#d62728", "0.35"

@@ -4,7 +4,7 @@ Per episode: sample actions from Categorical(logits = policy(s)) on gymnasium.ma
 update of each network on the whole episode with its own optimizer (`optim.Adam`, or `optim.SGD`):
 delta_t = G_t - v(S_t), value loss sum_t delta_t^2 / 2, policy loss -sum_t gamma^t delta_t ln pi(A_t|S_t)
 with delta held constant (gamma^t dropped when `discount_policy_gradient` is False), both summed and
-back-propagated once; the same rule as `gymlab.agents.reinforce` (Sutton & Barto §13.4, episodic).
+back-propagated once; the same rule as `gymlab.agents.reinforce.loop` (Sutton & Barto §13.4, episodic).
 """
 
 from __future__ import annotations

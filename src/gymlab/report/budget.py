@@ -7,9 +7,9 @@ from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 
-from gymlab.experiments import stats
+from gymlab.stats import core as stats
 from gymlab.plots.budget import budget_reached, draw_budget
-from gymlab.plots.folders import load_experiment
+from gymlab.store.folders import load_experiment
 from gymlab.report.render import Block, Heading, Image, Para
 from gymlab.report.study import study_result
 

@@ -14,12 +14,12 @@ from os import PathLike
 from pathlib import Path
 
 from gymlab.errors import GymlabError
-from gymlab.experiments import stats
+from gymlab.stats import core as stats
 from gymlab.plots.figures import draw_curves, plot_experiments
-from gymlab.plots.folders import (Experiment, config_differences, difference_labels, display_name, load_experiment,
+from gymlab.store.folders import (Experiment, config_differences, difference_labels, display_name, load_experiment,
                                   load_experiments)
 from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown, number as _f
-from gymlab.plots.sweep_folder import is_sweep, load_sweep
+from gymlab.store.sweep_folder import is_sweep, load_sweep
 from gymlab.report.budget import budget_section
 from gymlab.report.faithfulness import faithfulness_section
 from gymlab.report.searches import reasons_section

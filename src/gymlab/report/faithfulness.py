@@ -10,8 +10,8 @@ from pathlib import Path
 from typing import Any
 
 from gymlab.errors import GymlabError
-from gymlab.experiments._io import read_json
-from gymlab.plots.folders import display_name
+from gymlab.store.files import read_json
+from gymlab.store.folders import display_name
 from gymlab.report.render import Block, Heading, Para, Table, number
 
 HOW = ("`gymlab faithfulness --out DIR` writes DIR/faithfulness.json (the optimizer check always; update "

@@ -8,9 +8,10 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from gymlab.experiments import claims, stats
-from gymlab.plots.folders import display_name
-from gymlab.plots.sweep_folder import Sweep, as_number
+from gymlab.stats import claims
+from gymlab.stats import core as stats
+from gymlab.store.folders import display_name
+from gymlab.store.sweep_folder import Sweep, as_number
 from gymlab.report.render import Block, Heading, Para, Table
 from gymlab.report.render import number as _f
 

@@ -1,7 +1,7 @@
 """The sweep section of a report: the ranking of a sweep folder's cells, the confirmed best, the figures.
 
 Reads the sweep folder only (sweep.yaml, sweep.parquet, ranking.json if present, cells/): the scores are
-ranking.json's, or computed from sweep.parquet as `gymlab.plots.sweep_scores` documents.
+ranking.json's, or computed from sweep.parquet as `gymlab.stats.sweep_read` documents.
 """
 
 from __future__ import annotations
@@ -9,11 +9,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from gymlab.experiments import stats
-from gymlab.plots.folders import display_name
+from gymlab.stats import core as stats
+from gymlab.store.folders import display_name
 from gymlab.plots.sweep import draw_sweep, value_label
-from gymlab.plots.sweep_folder import Sweep
-from gymlab.plots.sweep_scores import Scored, score_sweep
+from gymlab.store.sweep_folder import Sweep
+from gymlab.stats.sweep_read import Scored, score_sweep
 from gymlab.report.render import Block, Heading, Image, Para, Table
 from gymlab.report.render import number as _f
 

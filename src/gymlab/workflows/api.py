@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gymlab.errors import GymlabError
-from gymlab.experiments import results as results_mod
+from gymlab.store import results as results_mod
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -36,7 +36,7 @@ DEFAULT_ROOT = Path("runs")
 def user_errors() -> Iterator[None]:
     """Re-raise the errors the CLI reports as `error: ...` (config ValueErrors, OSErrors) as GymlabError
     with the same one-line message; GymlabErrors pass unchanged."""
-    from gymlab.experiments.errors import first_line
+    from gymlab.errors import first_line
 
     try:
         yield
@@ -55,7 +55,8 @@ class Results(results_mod.Results):
              title: str = "") -> Figure:
         """The study's figure (episode vs. cumulative steps; mean episode length with a band: "std",
         "se" or "ci") of these results and `others` (same environment) overlaid, as a matplotlib Figure."""
-        from gymlab.plots import figures, folders
+        from gymlab.plots import figures
+        from gymlab.store import folders
 
         with user_errors():
             experiments = [folders.Experiment(Path(r.path or "."), r.config, r.metadata, r.records)
@@ -75,7 +76,7 @@ class Results(results_mod.Results):
 
 def _labels(experiments: list) -> list[str]:
     """"DQN" for one; "DQN tuned", "DQN study" for presets that tell them apart; else what differs."""
-    from gymlab.plots import folders
+    from gymlab.store import folders
 
     names = [f"{folders.display_name(e.algo)} {e.config.get('preset', '')}".strip() for e in experiments]
     if len(experiments) == 1:
@@ -119,7 +120,7 @@ def train(
         GymlabError: bad input (unknown algorithm, environment, preset or key, a value out of range, a
             folder of another experiment), with the CLI's one-line message; nothing written is lost.
     """
-    from gymlab.experiments.config import resolve_config
+    from gymlab.configs.experiment import resolve_config
     from gymlab.experiments.runner import run_experiment
 
     _configure_jax()  # before resolving the config imports the agents, and so JAX

@@ -22,10 +22,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from gymlab.experiments import config as config_mod
-from gymlab.experiments import faithfulness as faithfulness_mod
-from gymlab.experiments import sweep as sweep_mod
-from gymlab.experiments import sweep_spec
+from gymlab.configs import experiment as config_mod
+from gymlab.faithfulness import record as faithfulness_mod
+from gymlab.sweeps import run as sweep_mod
+from gymlab.sweeps import spec as sweep_spec
 from gymlab.experiments.runner import run_experiment
 from gymlab.report.build import write_report
 

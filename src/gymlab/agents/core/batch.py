@@ -1,0 +1,90 @@
+"""Many runs of one trainer in one compiled program, sharded over the host devices.
+
+Runs are split evenly over `jax.devices()` with `shard_map` (padded by repeating the last run when
+they do not divide evenly; the padding is dropped from the results). Within a device the runs go
+through `vmap` or `lax.map`, as the trainer's `batch_mode` says (chosen by bench/train.py: vmap
+helps REINFORCE; DQN's 128-row update gains nothing from vmap on CPU, so its runs go one after
+another). Under vmap the runs go in groups of a fixed width, `VMAP_GROUP`, one group after another:
+XLA compiles a vmap of another width to other matmul kernels whose float rounding differs, so a
+fixed width is what makes a run's bits the same whether 1, 5 or 20 runs share the program. A trainer
+with a `run_device(carries, n, group)` method runs a device's runs itself (REINFORCE regroups them).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.sharding import Mesh, PartitionSpec
+
+from gymlab.agents.core.trainer import Trainer
+
+VMAP_GROUP = 5  # runs per vmap: 20 runs fill 2 groups per device on 2 devices with no padding
+
+
+class BatchedTrainer:
+    """`init(keys)` and `run_episodes(carries, n)` over a leading [runs] axis, jitted and sharded."""
+
+    def __init__(self, trainer: Trainer, devices=None, batch_mode: str | None = None):
+        self.trainer = trainer
+        self.devices = list(devices) if devices is not None else jax.devices()
+        self.batch_mode = batch_mode or trainer.batch_mode
+        if self.batch_mode not in ("vmap", "map"):
+            raise ValueError(f"batch_mode must be vmap or map, got {self.batch_mode!r}")
+        self.mesh = Mesh(np.array(self.devices), ("runs",))
+        self._init = self._sharded(lambda keys: self._per_device(trainer._init, keys))
+        self._runs = {}
+
+    def _per_device(self, fn, *args):
+        if self.batch_mode == "vmap":  # groups of VMAP_GROUP runs (the padding makes the count a multiple)
+            n = jax.tree.leaves(args)[0].shape[0]
+            grouped = jax.tree.map(lambda x: x.reshape(n // VMAP_GROUP, VMAP_GROUP, *x.shape[1:]), args)
+            out = jax.lax.map(lambda a: jax.vmap(fn)(*a), grouped)
+            return jax.tree.map(lambda x: x.reshape(n, *x.shape[2:]), out)
+        return jax.lax.map(lambda a: fn(*a), args)
+
+    def _sharded(self, fn):
+        spec = PartitionSpec("runs")
+        return jax.jit(jax.shard_map(fn, mesh=self.mesh, in_specs=spec, out_specs=spec, check_vma=False))
+
+    def _pad(self, tree):
+        runs = jax.tree.leaves(tree)[0].shape[0]
+        devices = len(self.devices)
+        per_device = -(-runs // devices)
+        if self.batch_mode == "vmap":  # whole groups of VMAP_GROUP runs on every device
+            per_device = -(-per_device // VMAP_GROUP) * VMAP_GROUP
+        extra = per_device * devices - runs
+        if extra == 0:
+            return tree, runs
+        return jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], extra, axis=0)]), tree), runs
+
+    def init(self, keys: jax.Array) -> dict:
+        """Carries of len(keys) runs, run r from keys[r]."""
+        padded, runs = self._pad(jnp.asarray(keys))
+        return _unpad(self._init(padded), runs)
+
+    def run_episodes(self, carries: dict, n: int) -> tuple[dict, dict]:
+        """The next n episodes of every run: (carries, records with a leading [runs] axis)."""
+        if n not in self._runs:
+            run_device = getattr(self.trainer, "run_device", None)
+            if self.batch_mode == "vmap" and run_device is not None:  # the trainer groups its runs itself
+                self._runs[n] = self._sharded(lambda c: run_device(c, n, VMAP_GROUP))
+            else:
+                step = functools.partial(self.trainer._run, n=n)
+                self._runs[n] = self._sharded(lambda c: self._per_device(step, c))
+        padded, runs = self._pad(carries)
+        return _unpad(self._runs[n](padded), runs)
+
+    def policy_params(self, carries: dict) -> dict:
+        """The per-run policy params (leading [runs] axis)."""
+        return self.trainer.policy_params(carries)
+
+
+def _unpad(tree, runs: int):
+    """The first `runs` entries of every leaf; `tree` itself when nothing was padded (slicing every leaf
+    would dispatch, and at start-up compile, one small program per leaf shape)."""
+    if jax.tree.leaves(tree)[0].shape[0] == runs:
+        return tree
+    return jax.tree.map(lambda x: x[:runs], tree)

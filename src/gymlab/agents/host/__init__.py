@@ -1,0 +1,1 @@
+"""gymlab's agents on real Gymnasium environments (`gymnasium:<id>`), stepped from a Python loop."""

@@ -1,0 +1,92 @@
+"""The experiments layer's only doors into `gymlab.agents`, `gymlab.envs` and the presets.
+
+Everything the runner, evaluation and rendering need from the other layers goes through these few
+functions, so the contract in docs/architecture.md is consumed in one place (and tests can stand in a
+small fake algorithm here).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+
+def get_algo(name: str) -> Any:
+    """The algorithm (`.Config`, `.make_trainer`; agents.registry.Algorithm); ValueError for an unknown name."""
+    from gymlab import agents
+
+    return agents.get(name)
+
+
+def numeric_fields(algo: str) -> tuple[str, ...]:
+    """The fields of `algo`'s Config that travel as per-run data (carry["hp"]); the rest is structural."""
+    from gymlab.agents.core import trainer as base
+
+    return base.numeric_fields(get_algo(algo).Config)
+
+
+def is_host_loop(trainer: Any) -> bool:
+    """Whether `trainer` steps a real Gymnasium env (gymnasium:<id>) in a host loop, not a JAX env."""
+    return hasattr(trainer, "batched")
+
+
+def batched(trainer: Any) -> Any:
+    """All runs of `trainer` at once: `.init(keys)`, `.run_episodes(carries, n)`."""
+    from gymlab.agents.core.batch import BatchedTrainer
+
+    if is_host_loop(trainer):  # the host loop batches itself
+        return trainer.batched()
+    return BatchedTrainer(trainer)
+
+
+def run_keys(seed: int, runs: int | Sequence[int]) -> Any:
+    """The PRNG keys of runs 0..runs-1 (or of the run indices given), stacked; run i depends on (seed, i) alone."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    from gymlab import agents
+    from gymlab.agents.core import keys
+
+    indices = range(runs) if isinstance(runs, int) else runs
+    if jax.config.jax_default_prng_impl == "threefry2x32" and not jax.config.jax_random_seed_offset:
+        x64 = jax.dtypes.canonicalize_dtype(np.int64) == np.int64
+        return jnp.asarray(keys.run_keys(seed, indices, x64))  # the same bits, no program compiled
+    return jnp.stack([agents.run_key(seed, i) for i in indices])
+
+
+def make_env(env_id: str) -> tuple[Any, Any]:
+    """The pure JAX environment and its params."""
+    from gymlab import envs
+
+    return envs.make(env_id)
+
+
+def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str, Any]]:
+    """(the preset's name, its values): agent Config fields, optionally experiment keys (runs, ...).
+
+    `name` None is the presets module's default preset; ValueError for an unknown one.
+    """
+    import dataclasses
+    import importlib
+
+    from gymlab.envs.specs import is_gymnasium, preset_env
+
+    if is_gymnasium(env_id):  # gymnasium:Acrobot-v1 takes gymlab's Acrobot-v1 presets
+        base_id = preset_env(env_id)
+        if base_id is None:
+            if name is not None:
+                raise ValueError(f"no presets for {env_id}; set values with --set or --config")
+            return "default", {}
+        env_id = base_id
+    try:
+        presets = importlib.import_module("gymlab.configs.presets")
+    except ModuleNotFoundError as e:  # presets are optional until they land: the Config defaults
+        if e.name != "gymlab.configs.presets":
+            raise
+        if name is not None:
+            raise ValueError(f"unknown preset {name!r} (no presets are installed)") from None
+        return "default", {}
+    resolved = name or getattr(presets, "DEFAULT_PRESET", "default")
+    preset = presets.get_preset(algo, env_id, name)
+    return resolved, dict(preset) if isinstance(preset, dict) else dataclasses.asdict(preset)

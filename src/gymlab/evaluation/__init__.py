@@ -1,0 +1,1 @@
+"""Greedy evaluation and rendering of a results folder's final parameters."""

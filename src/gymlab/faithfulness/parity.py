@@ -1,0 +1,219 @@
+"""Update parity with the PyTorch reference: the same initial weights and the same 200 mini-batches (DQN)
+or episodes (REINFORCE) through gymlab's update and the reference's give the same parameters (within
+`TOL`), for both envs' widths, AMSGrad on and off and every clipping mode (DQN), Adam and SGD and the
+gamma^t factor on and off (REINFORCE). Needs torch (gymlab[reference]); imported only when it is there.
+
+tests/reference/ asserts every case; the reproduction's faithfulness record (experiments.faithfulness)
+measures them and saves the largest differences.
+
+Why small mini-batches (32, not the study's 128) and short episodes (<= 40 steps): Adam turns one ReLU
+pre-activation that rounds to opposite signs in XLA and in torch (a nearly dead unit revived on one side
+only) into a weight step of ~lr, and more pre-activations make such a flip likely within 200 updates
+(measured with 128: up to 2e-4, episodes of up to 200 steps: 3e-4; with 32 and 40: <= 3e-7 and 2e-6).
+The update itself does not depend on the batch size or the episode length.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import torch
+
+from gymlab.agents.dqn import loop as dqn
+from gymlab.agents.core import networks
+from gymlab.agents.reinforce import loop as reinforce
+from gymlab.configs.presets import get_preset
+from gymlab.reference import dqn as ref_dqn
+from gymlab.reference import nets
+from gymlab.reference import reinforce as ref_reinforce
+
+UPDATES = 200
+TOL = 1e-5
+BATCH = 32
+MAX_LENGTH = 40
+# (clipping mode, bound): the study's own clip_grad_value_(.., 100), and bounds small enough that value
+# and norm clipping act on most updates.
+CLIPS = [("value", 100.0), ("value", 0.02), ("norm", 0.5), ("none", 1.0)]
+# measured: 6e-8 through update 39, then one ReLU flip (see above) -> 7.5e-5 at update 49, 4.3e-4 after 200
+KNOWN_FLIP = "a jump at one ReLU rounding flip near update 45, not a drift; see docs/faithfulness.md"
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One parity case: `config` of `algo` on `env_id` (REINFORCE episodes get rewards of `reward`)."""
+
+    algo: str
+    env_id: str
+    label: str
+    config: Any
+    reward: float = 1.0
+    note: str = ""
+
+
+def dqn_cases() -> list[Case]:
+    """Both envs' widths x AMSGrad on/off x every clipping mode, and Adam and SGD on CartPole."""
+    out = []
+    for env_id in ("CartPole-v0", "Acrobot-v1"):
+        for amsgrad in (True, False):
+            for clip, bound in CLIPS:
+                config = dataclasses.replace(get_preset("dqn", env_id), amsgrad=amsgrad, grad_clip=clip,
+                                             grad_clip_max=bound, batch_size=BATCH)
+                flip = (env_id, amsgrad, clip) == ("Acrobot-v1", True, "norm")
+                label = f"adamw{' amsgrad' if amsgrad else ''}, clip {clip}" + (f" {bound:g}" if clip != "none" else "")
+                out.append(Case("dqn", env_id, label, config, note=KNOWN_FLIP if flip else ""))
+    for optimizer in ("adam", "sgd"):
+        config = dataclasses.replace(get_preset("dqn", "CartPole-v0"), optimizer=optimizer, lr=1e-3, batch_size=BATCH)
+        out.append(Case("dqn", "CartPole-v0", f"{optimizer} lr 0.001, clip value 100", config))
+    return out
+
+
+def reinforce_cases() -> list[Case]:
+    """The study preset (Adam) and SGD on both envs; gamma 0.99 with the gamma^t factor on and off."""
+    out = []
+    for env_id, reward in (("CartPole-v0", 1.0), ("Acrobot-v1", -1.0)):
+        study = get_preset("reinforce", env_id)
+        out.append(Case("reinforce", env_id, "study preset (adam)", study, reward))
+        # a step small enough not to diverge on these sums of squares
+        sgd = dataclasses.replace(study, optimizer="sgd", lr_policy=1e-5, lr_value=1e-5)
+        out.append(Case("reinforce", env_id, "sgd lr 1e-5", sgd, reward))
+    for discount in (True, False):
+        config = dataclasses.replace(get_preset("reinforce", "CartPole-v0"), gamma=0.99,
+                                     discount_policy_gradient=discount)
+        label = f"gamma 0.99, gamma^t factor {'on' if discount else 'off'}"
+        out.append(Case("reinforce", "CartPole-v0", label, config))
+    return out
+
+
+def torch_net_like(params: dict) -> nets.MLP:
+    """A reference MLP holding exactly gymlab's `params` (its widths and dtype read from them)."""
+    first = np.asarray(params["layer_0"]["w"])
+    sizes = [first.shape[0]] + [np.asarray(params[f"layer_{i}"]["w"]).shape[1] for i in range(len(params))]
+    return nets.load_gymlab(nets.MLP(tuple(sizes)).to(getattr(torch, first.dtype.name)), params)
+
+
+def as_dtype(tree, dtype):
+    """Every floating leaf of `tree` (arrays or numpy scalars) cast to `dtype`; other leaves unchanged."""
+    return jax.tree.map(lambda x: x.astype(dtype) if jnp.issubdtype(x.dtype, jnp.floating) else x, tree)
+
+
+def hp_as(trainer, config, dtype) -> dict:
+    """The trainer's numeric hyperparameters of `config` in `dtype` (float64: from the config's own values)."""
+    return {k: np.asarray(getattr(config, k, v), dtype) for k, v in trainer.hp_values().items()}
+
+
+def max_abs_diff(gymlab_params: dict, net) -> float:
+    """Largest |gymlab - torch| over every weight and bias."""
+    ours = jax.tree.leaves(jax.device_get(gymlab_params))
+    theirs = jax.tree.leaves(nets.to_gymlab(net))
+    return max(float(np.max(np.abs(np.asarray(a) - b))) for a, b in zip(ours, theirs))
+
+
+def _rel(a: float, b: float) -> float:
+    return abs(a - b) / max(1.0, abs(b))
+
+
+def dqn_batches(rng: np.random.Generator, obs_dim: int, num_actions: int, batch_size: int, dtype=np.float32):
+    """Mini-batches of random transitions; the first 5 have 30x the reward scale (large early gradients:
+    where torch's AMSGrad and optax's part ways)."""
+    for i in range(UPDATES):
+        scale = 30.0 if i < 5 else 1.0
+        terminated = rng.random(batch_size) < 0.1
+        yield {
+            "obs": rng.normal(size=(batch_size, obs_dim)).astype(dtype),
+            "action": rng.integers(0, num_actions, batch_size).astype(np.int32),
+            "reward": (scale * rng.normal(size=batch_size)).astype(dtype),
+            "next_obs": rng.normal(size=(batch_size, obs_dim)).astype(dtype),
+            "terminated": terminated,
+            "truncated": ~terminated & (rng.random(batch_size) < 0.05),
+        }
+
+
+def as_transitions(batch: dict) -> list:
+    """The tutorial's Transition list of a batch: next_state None where the episode terminated."""
+    out = []
+    for i in range(len(batch["action"])):
+        state = torch.as_tensor(batch["obs"][i]).unsqueeze(0)
+        nxt = None if batch["terminated"][i] else torch.as_tensor(batch["next_obs"][i]).unsqueeze(0)
+        action = torch.tensor([[int(batch["action"][i])]], dtype=torch.long)
+        out.append(ref_dqn.Transition(state, action, nxt, torch.as_tensor(batch["reward"][i:i + 1])))
+    return out
+
+
+def dqn_parity(config: dqn.Config, env_id: str, seed: int = 0, dtype=np.float32) -> dict[str, float]:
+    """Largest parameter differences (online, target) after UPDATES updates of both on the same batches,
+    and the largest relative difference of their losses; float64 (`dtype`, under jax.enable_x64) for
+    weights, batches and hyperparameters on both sides."""
+    trainer = dqn.DQNTrainer(config, env_id)
+    online = as_dtype(networks.mlp_init(jax.random.PRNGKey(seed), trainer.sizes), dtype)
+    # what update() reads of a carry (a whole trainer.init would also build the replay memory)
+    carry = {"online": online, "target": online, "opt_state": trainer.optimizer.init(online),
+             "cum_steps": jnp.zeros((), jnp.int32), "hp": hp_as(trainer, config, dtype)}
+    agent = ref_dqn.Agent(config, trainer.obs_dim, trainer.num_actions)
+    agent.policy_net = torch_net_like(carry["online"])
+    agent.target_net = torch_net_like(carry["online"])
+    agent.optimizer = ref_dqn.make_optimizer(config, agent.policy_net.parameters())
+    update = jax.jit(trainer.update)
+    loss_rel = 0.0
+    rng = np.random.default_rng(seed)
+    for batch in dqn_batches(rng, trainer.obs_dim, trainer.num_actions, config.batch_size, dtype):
+        carry, loss = update(carry, jax.tree.map(jnp.asarray, batch))
+        ref_loss = agent.optimize_batch(as_transitions(batch))
+        agent.soft_update()
+        loss_rel = max(loss_rel, _rel(float(loss), ref_loss))
+    return {"online": max_abs_diff(carry["online"], agent.policy_net),
+            "target": max_abs_diff(carry["target"], agent.target_net), "loss_rel": loss_rel}
+
+
+def episodes(rng: np.random.Generator, obs_dim: int, num_actions: int, reward: float, max_length: int = MAX_LENGTH,
+             dtype=np.float32):
+    """Random episodes of random lengths (the first 5 short and with 10x rewards: large early gradients)."""
+    for i in range(UPDATES):
+        length = int(rng.integers(5, 20)) if i < 5 else int(rng.integers(5, max_length + 1))
+        scale = 10.0 if i < 5 else 1.0
+        yield (rng.normal(size=(length, obs_dim)).astype(dtype),
+               rng.integers(0, num_actions, length).astype(np.int32),
+               np.full(length, scale * reward, dtype))
+
+
+def padded(obs, action, reward, max_steps: int):
+    """gymlab's rollout layout: arrays of max_steps steps and the mask of the valid ones."""
+    pad = max_steps - len(action)
+    return (jnp.asarray(np.pad(obs, ((0, pad), (0, 0)))), jnp.asarray(np.pad(action, (0, pad))),
+            jnp.asarray(np.pad(reward, (0, pad))), jnp.asarray(np.arange(max_steps) < len(action)))
+
+
+def reinforce_parity(config: reinforce.Config, env_id: str, reward: float, seed: int = 0,
+                     max_length: int = MAX_LENGTH, dtype=np.float32) -> dict[str, float]:
+    """Largest parameter difference of both networks after UPDATES updates on the same episodes of up to
+    `max_length` steps, and the largest relative difference of the losses; `dtype` as in dqn_parity."""
+    trainer = reinforce.ReinforceTrainer(config, env_id)
+    kp, kv = jax.random.split(jax.random.PRNGKey(seed))
+    policy = as_dtype(networks.mlp_init(kp, trainer.policy_sizes), dtype)
+    value = as_dtype(networks.mlp_init(kv, trainer.value_sizes), dtype)
+    carry = {"policy": policy, "value": value, "opt_policy": trainer.opt_policy.init(policy),
+             "opt_value": trainer.opt_value.init(value), "finite": jnp.array(True),
+             "hp": hp_as(trainer, config, dtype)}
+    agent = ref_reinforce.Agent(config, trainer.obs_dim, trainer.num_actions)
+    agent.policy, agent.value = torch_net_like(policy), torch_net_like(value)
+    agent.opt_policy = type(agent.opt_policy)(agent.policy.parameters(), lr=config.lr_policy)
+    agent.opt_value = type(agent.opt_value)(agent.value.parameters(), lr=config.lr_value)
+    update = jax.jit(trainer.update)
+    loss_rel = 0.0
+    rng = np.random.default_rng(seed)
+    for obs, action, rew in episodes(rng, trainer.obs_dim, trainer.num_actions, reward, max_length, dtype):
+        carry, loss, _ = update(carry, padded(obs, action, rew, trainer.max_steps))
+        ref_loss, _ = agent.update(obs, action, rew)
+        loss_rel = max(loss_rel, _rel(float(loss), ref_loss))
+    return {"policy": max_abs_diff(carry["policy"], agent.policy),
+            "value": max_abs_diff(carry["value"], agent.value), "loss_rel": loss_rel}
+
+
+def measure(case: Case, seed: int = 0) -> dict[str, float]:
+    """The differences of one case (dqn_parity's or reinforce_parity's)."""
+    if case.algo == "dqn":
+        return dqn_parity(case.config, case.env_id, seed)
+    return reinforce_parity(case.config, case.env_id, case.reward, seed)

@@ -1,0 +1,75 @@
+"""Continuing a finished experiment to a larger `episodes`, bit-identical to that budget from the start.
+
+A complete folder keeps `continuation.safetensors`: every run's carry at episode A, the last chunk
+boundary (A = episodes rounded down to a multiple of chunk_episodes). Bits depend on the chunk
+sequence, since each chunk length is its own compiled program; a run with the larger budget has its
+boundaries at every multiple of chunk_episodes, so continuing from A (recomputing the short last chunk,
+if there was one, as part of a full chunk) follows exactly its chunk sequence.
+
+Starting a continuation turns the folder back into an ordinary partial one: a checkpoint is made from
+the carries and the first A episodes of records.parquet, then metadata.json says "running", then
+config.yaml gets the new budget; a kill at any point leaves a folder that the same command resumes.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gymlab.store import files as _io
+from gymlab.errors import ExperimentError
+
+FILE = "continuation.safetensors"
+
+
+def last_boundary(episodes: int, chunk: int) -> int:
+    """The last chunk boundary at or before `episodes`: its largest multiple of `chunk`."""
+    return episodes - episodes % chunk
+
+
+def save(out: Path, flat_carries: dict[str, np.ndarray], episodes_done: int) -> None:
+    """Write the carries (flattened "a/b" names, leading [runs] axis) at episode `episodes_done`."""
+    _io.write_arrays(out / FILE, flat_carries, metadata={"episodes_done": str(episodes_done)})
+
+
+def check_extension(out: Path, saved: dict[str, Any], new: dict[str, Any], differ: list[str]) -> bool:
+    """Whether `new` continues the experiment `saved` of folder `out` (only a larger `episodes`)."""
+    if differ != ["episodes"]:
+        return False
+    if new["episodes"] < saved["episodes"]:
+        raise ExperimentError(f"{out} holds {saved['episodes']} episodes per run; an experiment can be "
+                              f"continued to more episodes, not fewer; choose another --out")
+    return True
+
+
+def load(out: Path, runs: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray], int, dict[str, Any]]:
+    """(flattened carries at episode A, the records of episodes < A as [runs, A] arrays, A, metadata.json)
+    of the complete folder `out`; ExperimentError if it cannot be continued."""
+    from gymlab.store import results
+
+    file = out / FILE
+    if not file.is_file():
+        raise ExperimentError(f"{out} was finished without {FILE} (made by an older gymlab), so it cannot be "
+                              f"continued; train the larger budget into another --out")
+    try:
+        carries, meta = _io.read_arrays(file)
+        done = int(meta["episodes_done"])
+    except Exception as e:  # safetensors raises several types for a damaged file
+        raise ExperimentError(f"cannot read {file} ({type(e).__name__}); train into another --out") from None
+    frame = results.load_records(out)
+    kept = frame[frame["episode"] < done].sort_values(["run", "episode"], kind="stable")
+    if len(kept) != runs * done:
+        raise ExperimentError(f"{out}/records.parquet does not hold {done} episodes of {runs} runs")
+    records = {c: kept[c].to_numpy().reshape(runs, done) for c in kept.columns if c not in ("run", "episode")}
+    metadata = json.loads((out / "metadata.json").read_text(encoding="utf-8"))
+    return carries, records, done, metadata
+
+
+def mark_running(out: Path, new_config: dict[str, Any], metadata: dict[str, Any], done: int) -> None:
+    """After the checkpoint is written: metadata.json "running", then config.yaml with the new budget."""
+    _io.write_json(out / "metadata.json", metadata | {"status": "running", "episodes_done": done,
+                                                      "episodes": new_config["episodes"]})
+    _io.write_yaml(out / "config.yaml", new_config)

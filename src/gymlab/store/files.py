@@ -1,0 +1,135 @@
+"""Atomic file writes (temporary file in the same folder, fsync, then os.replace) and safe array files.
+
+A reader, or a run killed at any instant, sees either the old file or the new one, never half of one.
+Arrays go to safetensors: no pickle anywhere.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import threading
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+TMP_SUFFIX = ".tmp"
+
+
+def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
+    """Call `write(tmp)` to produce the file at a temporary path, then move it onto `path`."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}{TMP_SUFFIX}")
+    try:
+        write(tmp)
+        os.chmod(tmp, 0o666 & ~_umask())  # some writers create 0600 files
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    _fsync_dir(path.parent)
+
+
+def _umask() -> int:
+    """The process's umask (read by setting and restoring it)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename inside `folder` durable (best effort: not every platform allows it)."""
+    with contextlib.suppress(OSError):
+        fd = os.open(folder, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def write_text(path: Path, text: str) -> None:
+    """Atomically write `text` (UTF-8)."""
+    write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))
+
+
+def write_json(path: Path, obj: Any) -> None:
+    """Atomically write `obj` as indented JSON (NaN and infinities become null)."""
+    write_text(path, json.dumps(json_safe(obj), indent=2, sort_keys=False) + "\n")
+
+
+def write_yaml(path: Path, obj: Any) -> None:
+    """Atomically write `obj` as block-style YAML, keys in the given order."""
+    write_text(path, dump_yaml(obj))
+
+
+def dump_yaml(obj: Any) -> str:
+    """`obj` as block-style YAML with keys in insertion order."""
+    return yaml.safe_dump(obj, sort_keys=False, default_flow_style=False)
+
+
+def write_arrays(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str, str] | None = None) -> None:
+    """Atomically write named numpy arrays (and string metadata) as a safetensors file."""
+    from safetensors.numpy import save_file
+
+    contiguous = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
+    write_atomic(path, lambda tmp: save_file(contiguous, str(tmp), metadata=metadata))
+
+
+def read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """The arrays and string metadata of a safetensors file."""
+    from safetensors import safe_open
+
+    arrays = {}
+    with safe_open(str(path), framework="numpy") as f:
+        meta = f.metadata() or {}
+        for name in f.keys():
+            arrays[name] = f.get_tensor(name)
+    return arrays, meta
+
+
+def read_json(path: Path, what: str) -> Any:
+    """The JSON in `path`; ExperimentError (one line naming the file and `what` it should be) when it is
+    missing or unreadable."""
+    from gymlab.errors import ExperimentError
+
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ExperimentError(f"{path}: no such {what}") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ExperimentError(f"{path}: not a readable {what} ({type(exc).__name__})") from None
+
+
+def json_safe(obj: Any) -> Any:
+    """Plain JSON types: numpy scalars unwrapped, non-finite floats as None."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
+
+
+@contextlib.contextmanager
+def deferred_sigint() -> Iterator[None]:
+    """Hold back Ctrl-C while the block runs (so a save completes), then deliver it."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received = []
+    previous = signal.signal(signal.SIGINT, lambda *_: received.append(True))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if received:
+            raise KeyboardInterrupt

@@ -1,0 +1,53 @@
+"""Per-episode records: the trainer's `[runs, episodes]` arrays as the long table saved to Parquet."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+# Column order of records.parquet (docs/architecture.md); `epsilon` only for DQN, unknown extras last.
+COLUMNS = ("run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite", "epsilon")
+REQUIRED = ("run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite")
+
+
+def concat_chunks(chunks: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """Chunks of `[runs, n]` record arrays joined along the episode axis."""
+    if not chunks:
+        return {}
+    return {k: np.concatenate([c[k] for c in chunks], axis=1) for k in chunks[0]}
+
+
+def columns(records: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """One flat array per column, rows (run, episode) both counted from 0, sorted by run then episode."""
+    runs, episodes = next(iter(records.values())).shape
+    flat = {
+        "run": np.repeat(np.arange(runs, dtype=np.int32), episodes),
+        "episode": np.tile(np.arange(episodes, dtype=np.int32), runs),
+    }
+    ordered = [k for k in COLUMNS if k in records] + sorted(k for k in records if k not in COLUMNS)
+    for key in ordered:
+        flat[key] = np.asarray(records[key]).reshape(-1)
+    return flat
+
+
+def write_parquet(path: Path, records: dict[str, np.ndarray]) -> None:
+    """records.parquet, atomically, with pyarrow alone; reads back with `pd.read_parquet` as the
+    DataFrame of `columns`. Arrays are built from their buffers: `pa.array` would import pandas (~0.4 s
+    of a small experiment's start-up) to check what kind of object it was given."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from gymlab.store import files as _io
+
+    names, arrays = zip(*((name, _arrow_array(pa, v)) for name, v in columns(records).items()))
+    table = pa.Table.from_arrays(list(arrays), names=list(names))
+    _io.write_atomic(Path(path), lambda tmp: pq.write_table(table, tmp))
+
+
+def _arrow_array(pa, values: np.ndarray):
+    """A pyarrow array of the 1-D numeric or bool numpy array `values` (no nulls)."""
+    values = np.ascontiguousarray(values)
+    if values.dtype == np.bool_:  # arrow packs bools into bits, least significant first
+        return pa.Array.from_buffers(pa.bool_(), len(values), [None, pa.py_buffer(np.packbits(values, bitorder="little"))])
+    return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values), [None, pa.py_buffer(values)])

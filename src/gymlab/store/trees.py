@@ -1,0 +1,58 @@
+"""Pytrees to flat "a/b/c"-named numpy arrays and back, for safetensors files."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from gymlab.errors import ExperimentError
+
+
+def _key_name(entry: Any) -> str:
+    """One path entry of jax.tree_util as a plain name: dict key, attribute or index."""
+    for attr in ("key", "name", "idx"):
+        if hasattr(entry, attr):
+            return str(getattr(entry, attr))
+    return str(entry)
+
+
+def flatten(tree: Any) -> dict[str, np.ndarray]:
+    """The leaves of `tree` as numpy arrays named by their path, e.g. "params/Dense_0/kernel"."""
+    import jax
+
+    leaves = jax.tree_util.tree_flatten_with_path(tree)[0]
+    return {"/".join(_key_name(k) for k in path): np.asarray(leaf) for path, leaf in leaves}
+
+
+def restore_like(template: Any, flat: dict[str, np.ndarray], what: str) -> Any:
+    """`template`'s structure (arrays or ShapeDtypeStructs) filled with the arrays of `flat`; names,
+    shapes and dtypes must match."""
+    import jax
+
+    paths, treedef = jax.tree_util.tree_flatten_with_path(template)
+    leaves = []
+    for path, leaf in paths:
+        name = "/".join(_key_name(k) for k in path)
+        if name not in flat:
+            raise ExperimentError(f"{what} lacks the array {name!r}")
+        array, shape, dtype = flat[name], tuple(leaf.shape), np.dtype(leaf.dtype)
+        if array.shape != shape or array.dtype != dtype:
+            raise ExperimentError(f"{what}: {name!r} is {array.dtype}{list(array.shape)}, expected {dtype}{list(shape)}")
+        leaves.append(array)
+    if len(flat) != len(leaves):
+        extra = sorted(set(flat) - {"/".join(_key_name(k) for k in p) for p, _ in paths})
+        raise ExperimentError(f"{what} has unexpected arrays: {', '.join(extra[:3])}")
+    return jax.tree_util.tree_unflatten(treedef, leaves)
+
+
+def nest(flat: dict[str, np.ndarray]) -> dict[str, Any]:
+    """Nested dicts from "a/b/c" names (what a saved parameter file looks like without its model)."""
+    root: dict[str, Any] = {}
+    for name, array in flat.items():
+        *parents, leaf = name.split("/")
+        node = root
+        for p in parents:
+            node = node.setdefault(p, {})
+        node[leaf] = array
+    return root

@@ -1,0 +1,183 @@
+"""Sweeps: every cell x every run of a compile group trained in one program, through the runner.
+
+    from gymlab.sweeps.run import run_sweep
+    made = run_sweep("dqn", "CartPole-v0", "sweeps/lr", grid={"lr": [1e-4, 5e-4, 1e-3]}, runs=20,
+                     episodes=500, confirm=2)
+    run_sweep("reinforce", "Acrobot-v1", "sweeps/alpha", grid={"lr_policy,lr_value": [5e-4, 8e-4]})  # tied keys
+    made["ranking"]        # what DIR/ranking.json holds; DIR/sweep.parquet one row per (cell, run)
+
+Cells that differ only in numeric (float) hyperparameters share one compiled program: their values
+travel in the carries (`carry["hp"]`), the runs of all cells are one batch, and every cell uses the
+same run keys (common random numbers: run i of every cell starts from `agents.run_key(seed, i)`), so
+a cell's folder is bit for bit what `gymlab train` with the cell's values writes. Each compile group
+trains in `DIR/groups/<phase>-g<i>/` with the runner's chunks, checkpoint and resume; when it ends its
+cells are written as normal results folders. The folder layout is in docs/architecture.md (sweeps).
+On a Ray backend (`backend=`) a group's runs go to the workers in units of whole cells (units.unit_runs)
+and the driver writes the same folder, so a sweep started on one backend finishes on the other.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from gymlab.envs.specs import get_spec
+from gymlab.experiments import runner
+from gymlab.store import files as _io
+from gymlab.store import lock as _lock
+from gymlab.configs import algorithms as backend
+from gymlab.store import records as records_mod
+from gymlab.store import results
+from gymlab.stats import core as stats
+from gymlab.configs import experiment as config_mod
+from gymlab.stats import sweep_scores as sweep_score
+from gymlab.sweeps import spec as spec_mod
+from gymlab.errors import ExperimentError
+from gymlab.experiments.progress import Say
+
+SPEC_FILE = "sweep.yaml"
+PHASE_DIRS = {"search": "cells", "confirm": "confirm"}
+
+
+def run_sweep(algo: str, env: str, out: str | Path, *, progress: bool = True, quiet: bool = False,
+              backend: Any = None, **request: Any) -> dict[str, Any]:
+    """Resolve (`resolve`'s keywords: grid, random, space, preset, runs, confirm, ...), check and run (or
+    resume, or find complete) a sweep in `out`, as `gymlab sweep` does; {"out", "spec", "rows" (DataFrame
+    of sweep.parquet), "ranking"}. `backend` trains the compile groups (default: this process; see
+    experiments.units.open_backend)."""
+    return execute(resolve(algo, env, **request), out, progress=progress, quiet=quiet, backend=backend)
+
+
+def resolve(algo: str, env: str, *, grid: dict[str, list[Any]] | None = None, random: int = 0,
+            space: dict[str, str] | None = None, preset: str | None = None, config_file: str | Path | None = None,
+            overrides: list[tuple[str, Any]] | dict | None = None, runs: int | None = None,
+            episodes: int | None = None, seed: int | None = None, spec_file: str | Path | None = None,
+            confirm: int = 0, yes: bool = False) -> dict[str, Any]:
+    """The resolved, checked spec of `run_sweep`'s arguments (nothing is run or written)."""
+    sets = list(overrides.items()) if isinstance(overrides, dict) else list(overrides or [])
+    sets += [(k, v) for k, v in (("runs", runs), ("episodes", episodes), ("seed", seed)) if v is not None]
+    request = spec_mod.SweepRequest(
+        algo=algo, env=env, preset=preset, config_file=None if config_file is None else str(config_file),
+        overrides=sets, grid={k if isinstance(k, str) else ",".join(k): list(v) for k, v in (grid or {}).items()},
+        random=random, space=dict(space or {}),
+        confirm=confirm, yes=yes)
+    if spec_file is not None:
+        request = spec_mod.load_spec_file(spec_file, request)
+    return spec_mod.resolve_spec(request)
+
+
+def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet: bool = False,
+            backend: Any = None) -> dict[str, Any]:
+    """Run the resolved `spec` in `out` (one writer: the folder's lock); see `run_sweep`."""
+    out = Path(out)
+    _check_folder(out, spec)
+    out.mkdir(parents=True, exist_ok=True)
+    with _lock.exclusive(out):
+        if _check_folder(out, spec) == "new":
+            _io.write_yaml(out / SPEC_FILE, spec)
+        higher = stats.higher_is_better(get_spec(spec["env"]))
+        rows = train_phase(spec, out, "search", spec["cells"], spec["seed"], progress, quiet, backend)
+        ranking = {"metric": "converged_mean", "higher_is_better": higher,
+                   "cells": sweep_score.rank_cells(rows, spec["cells"], higher), "confirm": None}
+        if spec["confirm"]:
+            top = {s["cell"] for s in ranking["cells"][: spec["confirm"]]}
+            chosen = [c for c in spec["cells"] if c["name"] in top]
+            confirm_rows = train_phase(spec, out, "confirm", chosen, confirm_seed(spec), progress, quiet, backend)
+            ranking["confirm"] = {"k": spec["confirm"], "seed": confirm_seed(spec),
+                                  **sweep_score.confirmation(confirm_rows, chosen, higher)}
+            rows = pd.concat([rows, confirm_rows], ignore_index=True)
+        _io.write_atomic(out / "sweep.parquet", lambda tmp: rows.to_parquet(tmp, index=False))
+        _io.write_json(out / "ranking.json", ranking)
+    return {"out": out, "spec": spec, "rows": rows, "ranking": ranking}
+
+
+def confirm_seed(spec: dict[str, Any]) -> int:
+    """The seed of the confirm runs: their keys are disjoint from the search keys."""
+    return spec["seed"] + spec_mod.CONFIRM_SEED_OFFSET
+
+
+def _check_folder(out: Path, spec: dict[str, Any]) -> str:
+    """"new" (missing or empty) or "same" (holds this spec); ExperimentError for anything else."""
+    if not out.exists() or (out.is_dir() and not any(p.name != _lock.LOCK_NAME for p in out.iterdir())):
+        return "new"
+    saved_path = out / SPEC_FILE
+    if not saved_path.is_file():
+        raise ExperimentError(f"{out} exists and is not a gymlab sweep folder; refusing to write into it")
+    differ = config_mod.config_differences(config_mod.load_yaml_config(saved_path), spec)
+    if differ:
+        raise ExperimentError(f"{out} holds a different sweep (differs in {', '.join(differ[:5])}); choose another --out")
+    return "same"
+
+
+def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[str, Any]], seed: int,
+                progress: bool, quiet: bool, where: Any = None) -> pd.DataFrame:
+    """Train (or resume, or skip when complete) every compile group of `cells` on the backend `where` (None:
+    this process); their sweep.parquet rows."""
+    base = spec_mod.spec_base(spec)
+    configs = [spec_mod.cell_config(base, c["values"], seed=seed) for c in cells]
+    folders = [out / PHASE_DIRS[phase] / c["name"] for c in cells]
+    groups = spec_mod.group_cells(spec, configs)
+    done = 0
+    for g, members in enumerate(groups):
+        outs = [folders[i] for i in members]
+        if not all(runner.folder_status(o) == "complete" for o in outs):
+            Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
+                               f"one program (compile group {g + 1} of {len(groups)})")
+            _train_group(out / "groups" / f"{phase}-g{g}", [configs[i] for i in members], outs, progress, quiet,
+                         where)
+        done += len(members)
+    frames = []
+    for cell, folder in zip(cells, folders):
+        res = results.load(folder)
+        frames.append(sweep_score.run_rows(res.records, spec["env"], cell["name"], phase, cell["values"]))
+    return pd.concat(frames, ignore_index=True)
+
+
+def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], progress: bool, quiet: bool,
+                 where: Any = None) -> None:
+    """All runs of the cells `configs` (one structure) as one runner experiment in `folder`, on the backend
+    `where` (None: this process)."""
+    first, runs = configs[0], configs[0]["runs"]
+    # The group's trainer has the Config defaults as numeric values (the carries get the cells'), so
+    # every program it compiles, init included, is the same for any values: another sweep of this
+    # structure finds them all in the compile cache.
+    algo = backend.get_algo(first["algo"])
+    defaults = algo.Config()
+    structure = dataclasses.replace(config_mod.agent_config(first),
+                                    **{k: getattr(defaults, k) for k in backend.numeric_fields(first["algo"])})
+    trainer = algo.make_trainer(structure, first["env"])
+    per_cell = [trainer.hp_values(config_mod.agent_config(c)) for c in configs]
+    hp = {k: np.repeat(np.array([v[k] for v in per_cell], np.float32), runs) for k in per_cell[0]}
+    keys = np.tile(np.asarray(backend.run_keys(first["seed"], runs)), (len(configs), 1))
+    agent = config_mod._plain(dataclasses.asdict(structure))
+    group_config = dict(first, agent=agent, runs=runs * len(configs), cells=[str(o.name) for o in outs],
+                        hp={k: [float(x) for x in v[::runs]] for k, v in hp.items()})
+    finish = functools.partial(_write_cells, configs, outs)
+    runner.run_experiment(group_config, folder, progress=progress, quiet=quiet, backend=where, keys=keys, hp=hp,
+                          finish=finish)
+
+
+def _write_cells(configs: list[dict[str, Any]], outs: list[Path], folder: Path, group_config: dict, trainer: Any,
+                 carries: Any, state: Any, boundary: Any, wall: float, compile_s: float) -> None:
+    """The runner's final files of every cell (its slice of the group's runs), then the group is done."""
+    import jax
+
+    runs = configs[0]["runs"]
+    records = records_mod.concat_chunks(state.chunks)
+    carries = jax.device_get(carries)  # sliced on the host: slicing device arrays would compile per slice
+    for j, (cfg, cell_out) in enumerate(zip(configs, outs)):
+        part = slice(j * runs, (j + 1) * runs)
+        cell_out.mkdir(parents=True, exist_ok=True)
+        _io.write_yaml(cell_out / "config.yaml", cfg)
+        cell_state = dataclasses.replace(state, chunks=[{k: v[part] for k, v in records.items()}])
+        cell_boundary = None if boundary is None else ({k: v[part] for k, v in boundary[0].items()}, boundary[1])
+        runner._finish(cell_out, cfg, trainer, jax.tree.map(lambda x: x[part], carries), cell_state, cell_boundary,
+                       wall, compile_s)
+    _io.write_json(folder / "metadata.json", {"status": "complete", "cells": group_config["cells"]})
+    shutil.rmtree(folder / runner.CHECKPOINT_DIR, ignore_errors=True)

@@ -1,0 +1,121 @@
+"""A fixed set of small gymlab commands whose records and parameters must not change across refactors.
+
+`run_all(src, out)` runs every command with the gymlab package found in `src` (PYTHONPATH first, so an old
+source tree wins over the installed one) and `digest(out)` hashes what each command wrote that is meant
+to be bit-stable: records.parquet's columns, every params/*.safetensors tensor, summary.json's numbers and
+a sweep's sweep.parquet / ranking.json. Times, versions and paths are left out.
+
+Used by tests/test_bits_021.py against 0.2.1's source (git archive of its commit) and runnable by hand:
+    python tests/bits/commands.py OLD_SRC NEW_SRC
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+# (name, argv after `gymlab`, folder it writes under OUT); "{out}" is OUT. Small but covering: both
+# algorithms x both envs, the study and tuned presets, the host loop, a chunked run, continuing a folder
+# (and continuing a 0.2.1-written folder with new code, see test_bits_021.py), a grid sweep with confirm.
+COMMANDS: list[tuple[str, list[str]]] = [
+    ("rf-cp", ["train", "reinforce", "CartPole-v0", "--runs", "3", "--episodes", "6", "--set", "chunk_episodes=4"]),
+    ("rf-ac", ["train", "reinforce", "Acrobot-v1", "--runs", "2", "--episodes", "2"]),
+    ("dqn-cp", ["train", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "6", "--set", "chunk_episodes=3"]),
+    ("dqn-ac-tuned", ["train", "dqn", "Acrobot-v1", "--preset", "tuned", "--runs", "2", "--episodes", "2"]),
+    ("dqn-cp-tuned", ["train", "dqn", "CartPole-v0", "--preset", "tuned", "--runs", "2", "--episodes", "4"]),
+    ("host-dqn", ["train", "dqn", "gymnasium:CartPole-v1", "--runs", "2", "--episodes", "3"]),
+    ("sweep-rf", ["sweep", "reinforce", "CartPole-v0", "--grid", "lr_policy=1e-3,3e-3", "--runs", "2",
+                  "--episodes", "4", "--confirm", "1"]),
+]
+# Continue "dqn-cp" (6 episodes, chunks of 3) to 8 episodes, in the same folder.
+CONTINUE = ("dqn-cp", ["train", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "8", "--set", "chunk_episodes=3"])
+
+
+def run(src: Path, argv: list[str], out: Path) -> None:
+    """`gymlab ARGV --out OUT --quiet` with the package in `src`; raises with its stderr on failure."""
+    env = {**os.environ, "PYTHONPATH": str(src)}
+    code = "import sys; from gymlab.cli import main; sys.argv = ['gymlab'] + sys.argv[1:]; main()"
+    done = subprocess.run([sys.executable, "-c", code, *argv, "--out", str(out), "--quiet"], env=env,
+                          capture_output=True, text=True, timeout=900)
+    if done.returncode:
+        raise RuntimeError(f"gymlab {' '.join(argv)} with {src}: exit {done.returncode}\n{done.stderr[-3000:]}")
+
+
+def run_all(src: Path, out: Path, *, continue_too: bool = True) -> None:
+    """Every command of COMMANDS into out/<name> (two at a time), then CONTINUE."""
+    with ThreadPoolExecutor(2) as pool:
+        list(pool.map(lambda c: run(src, c[1], out / c[0]), COMMANDS))
+    if continue_too:
+        run(src, CONTINUE[1], out / CONTINUE[0])
+
+
+def _tensors(path: Path) -> dict[str, str]:
+    from safetensors.numpy import load_file
+
+    return {k: hashlib.sha256(v.tobytes()).hexdigest()[:16] + str(v.dtype) for k, v in sorted(load_file(path).items())}
+
+
+def _records(path: Path) -> dict[str, str]:
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    return {name: hashlib.sha256(table.column(name).to_numpy(zero_copy_only=False).tobytes()).hexdigest()[:16]
+            for name in sorted(table.column_names)}
+
+
+def _json_numbers(path: Path, drop: tuple[str, ...] = ()) -> str:
+    data = json.loads(path.read_text())
+    for key in drop:
+        data.pop(key, None)
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def digest(folder: Path) -> dict[str, object]:
+    """What must be bit-stable in one command's output folder (results folder or sweep folder)."""
+    found: dict[str, object] = {}
+    for rec in sorted(folder.rglob("records.parquet")):
+        rel = rec.parent.relative_to(folder)
+        if "groups" in rel.parts:  # a sweep's working folders are removed or transient
+            continue
+        found[f"{rel}/records"] = _records(rec)
+        found[f"{rel}/summary"] = _json_numbers(rec.parent / "summary.json")
+        for params in sorted((rec.parent / "params").glob("*.safetensors")):
+            found[f"{rel}/{params.name}"] = _tensors(params)
+        if (rec.parent / "continuation.safetensors").exists():
+            found[f"{rel}/continuation"] = _tensors(rec.parent / "continuation.safetensors")
+    if (folder / "sweep.parquet").exists():
+        found["sweep.parquet"] = _records(folder / "sweep.parquet")
+        found["ranking.json"] = _json_numbers(folder / "ranking.json")
+    return found
+
+
+def digest_all(out: Path) -> dict[str, dict[str, object]]:
+    return {name: digest(out / name) for name, _ in COMMANDS}
+
+
+def differences(old: dict, new: dict) -> list[str]:
+    """Lines naming every entry that differs (missing on either side included)."""
+    lines = []
+    for name in sorted(set(old) | set(new)):
+        a, b = old.get(name, {}), new.get(name, {})
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                lines.append(f"{name}: {key}: {a.get(key)} != {b.get(key)}")
+    return lines
+
+
+if __name__ == "__main__":
+    import tempfile
+
+    old_src, new_src = Path(sys.argv[1]), Path(sys.argv[2])
+    with tempfile.TemporaryDirectory() as tmp:
+        run_all(old_src, Path(tmp, "old"))
+        run_all(new_src, Path(tmp, "new"))
+        diff = differences(digest_all(Path(tmp, "old")), digest_all(Path(tmp, "new")))
+    print("\n".join(diff) or "same bits")
+    sys.exit(1 if diff else 0)
