@@ -117,7 +117,7 @@ def main() -> None:
 
     _jax_setup.configure(host_devices=2)
     from gymlab.store import results
-    from gymlab.backends.units import open_backend
+    from gymlab.backends.local import open_backend
 
     what, train, folders = make_case(args)
     tmp = Path(tempfile.mkdtemp(prefix="gymlab-bench-ray-"))

@@ -70,9 +70,9 @@ def training_seconds(reps: int, runs: int, episodes: int) -> tuple[float, int]:
     from gymlab.configs import experiment as config
 
     exp = config.resolve_config("dqn", "CartPole-v0", overrides=[("runs", str(runs)), ("episodes", str(episodes))])
-    batch = backend.batched(backend.get_algo("dqn").make_trainer(config.agent_config(exp), "CartPole-v0"))
-    keys = backend.run_keys(exp["seed"], exp["runs"])
-    chunk = exp["chunk_episodes"]
+    batch = backend.batched(backend.get_algo("dqn").make_trainer(exp.agent, "CartPole-v0"))
+    keys = backend.run_keys(exp.seed, exp.runs)
+    chunk = exp.chunk_episodes
     sizes = [chunk] * (episodes // chunk) + ([episodes % chunk] if episodes % chunk else [])
 
     def train():

@@ -99,7 +99,7 @@ class _TimedFinder(importlib.abc.MetaPathFinder):
 PATCHES = {  # module: (attribute, label); `Class.method` for methods
     "gymlab.backends.units": (("_LocalSession.init", "session.init"), ("_LocalSession.advance", "chunk {n} (dispatch)")),
     "gymlab.experiments.runner": (("_device_get", "device_get (waits for chunks)"), ("_save_checkpoint", "checkpoint {n}"),
-                                  ("_finish", "finish (final files)"), ("_write_metadata", "metadata (running)"),
+                                  ("finish_folder", "finish (final files)"), ("_write_metadata", "metadata (running)"),
                                   ("run_experiment", "run_experiment"), ("_load_checkpoint", "load checkpoint")),
     "gymlab.experiments.memory": (("check_fits", "memory check"),),
     "gymlab.store.files": (("write_arrays", "  write_arrays (params, checkpoints)"),),

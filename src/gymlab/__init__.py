@@ -12,9 +12,11 @@ The Python API:
     res = gymlab.train("reinforce", "CartPole-v0", runs=4, episodes=300)   # a Results
     res.plot(); res.curves(); res.summary; res.evaluate()
     res = gymlab.load("runs/reinforce-CartPole-v0-...")
+    sw = gymlab.sweep("dqn", "CartPole-v0", grid={"lr": [1e-4, 1e-3]}, runs=5)   # a Sweep
+    sw.ranking; sw.rows; sw.cell(sw.best)                                          # a cell: a Results
 
-`train`, `load`, `reproduce`, `Results` (gymlab.workflows.api) and `GymlabError` are imported on first
-use, so `import gymlab` stays light and does not import JAX.
+`train`, `sweep`, `load`, `reproduce`, `Results`, `Sweep` (gymlab.workflows.api) and `GymlabError` are
+imported on first use, so `import gymlab` stays light and does not import JAX.
 """
 
 from __future__ import annotations
@@ -28,9 +30,11 @@ __version__ = "0.2.1"
 
 _LAZY = {
     "train": "gymlab.workflows.api",
+    "sweep": "gymlab.workflows.api",
     "load": "gymlab.workflows.api",
     "reproduce": "gymlab.workflows.api",
     "Results": "gymlab.workflows.api",
+    "Sweep": "gymlab.workflows.api",
     "GymlabError": "gymlab.errors",
 }
 

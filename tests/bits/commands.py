@@ -26,9 +26,10 @@ COMMANDS: list[tuple[str, list[str]]] = [
     ("rf-cp", ["train", "reinforce", "CartPole-v0", "--runs", "3", "--episodes", "6", "--set", "chunk_episodes=4"]),
     ("rf-ac", ["train", "reinforce", "Acrobot-v1", "--runs", "2", "--episodes", "2"]),
     ("dqn-cp", ["train", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "6", "--set", "chunk_episodes=3"]),
-    ("dqn-ac-tuned", ["train", "dqn", "Acrobot-v1", "--preset", "tuned", "--runs", "2", "--episodes", "2"]),
+    ("dqn-ac", ["train", "dqn", "Acrobot-v1", "--runs", "2", "--episodes", "2"]),
+    ("rf-cp-tuned", ["train", "reinforce", "CartPole-v0", "--preset", "tuned", "--runs", "2", "--episodes", "3"]),
     ("dqn-cp-tuned", ["train", "dqn", "CartPole-v0", "--preset", "tuned", "--runs", "2", "--episodes", "4"]),
-    ("host-dqn", ["train", "dqn", "gymnasium:CartPole-v1", "--runs", "2", "--episodes", "3"]),
+    ("host-dqn", ["train", "dqn", "gymnasium:CartPole-v0", "--runs", "2", "--episodes", "3", "--set", "lr=3e-4"]),
     ("sweep-rf", ["sweep", "reinforce", "CartPole-v0", "--grid", "lr_policy=1e-3,3e-3", "--runs", "2",
                   "--episodes", "4", "--confirm", "1"]),
 ]
@@ -64,8 +65,12 @@ def _records(path: Path) -> dict[str, str]:
     import pyarrow.parquet as pq
 
     table = pq.read_table(path)
-    return {name: hashlib.sha256(table.column(name).to_numpy(zero_copy_only=False).tobytes()).hexdigest()[:16]
-            for name in sorted(table.column_names)}
+    out = {}
+    for name in sorted(table.column_names):
+        values = table.column(name).to_numpy(zero_copy_only=False)
+        data = "\x00".join(map(str, values)).encode() if values.dtype == object else values.tobytes()
+        out[name] = hashlib.sha256(data).hexdigest()[:16] + str(values.dtype)
+    return out
 
 
 def _json_numbers(path: Path, drop: tuple[str, ...] = ()) -> str:
@@ -83,7 +88,7 @@ def digest(folder: Path) -> dict[str, object]:
         if "groups" in rel.parts:  # a sweep's working folders are removed or transient
             continue
         found[f"{rel}/records"] = _records(rec)
-        found[f"{rel}/summary"] = _json_numbers(rec.parent / "summary.json")
+        found[f"{rel}/summary"] = _json_numbers(rec.parent / "summary.json", drop=("wall_time_s",))
         for params in sorted((rec.parent / "params").glob("*.safetensors")):
             found[f"{rel}/{params.name}"] = _tensors(params)
         if (rec.parent / "continuation.safetensors").exists():
@@ -105,17 +110,25 @@ def differences(old: dict, new: dict) -> list[str]:
         a, b = old.get(name, {}), new.get(name, {})
         for key in sorted(set(a) | set(b)):
             if a.get(key) != b.get(key):
-                lines.append(f"{name}: {key}: {a.get(key)} != {b.get(key)}")
+                parts = a.get(key), b.get(key)
+                if all(isinstance(x, dict) for x in parts):  # name the differing arrays, not their hashes
+                    keys = sorted(k for k in set(parts[0]) | set(parts[1]) if parts[0].get(k) != parts[1].get(k))
+                    lines.append(f"{name}: {key}: {', '.join(keys[:8])}{' ...' if len(keys) > 8 else ''}")
+                else:
+                    lines.append(f"{name}: {key}: {'missing' if None in parts else 'differs'}")
     return lines
 
 
 if __name__ == "__main__":
+    # python tests/bits/commands.py OLD_SRC NEW_SRC [WORK_DIR]: both sides' folders stay in WORK_DIR if given
     import tempfile
 
     old_src, new_src = Path(sys.argv[1]), Path(sys.argv[2])
     with tempfile.TemporaryDirectory() as tmp:
-        run_all(old_src, Path(tmp, "old"))
-        run_all(new_src, Path(tmp, "new"))
-        diff = differences(digest_all(Path(tmp, "old")), digest_all(Path(tmp, "new")))
+        work = Path(sys.argv[3]) if len(sys.argv) > 3 else Path(tmp)
+        if not (work / "old").exists():
+            run_all(old_src, work / "old")
+        run_all(new_src, work / "new")
+        diff = differences(digest_all(work / "old"), digest_all(work / "new"))
     print("\n".join(diff) or "same bits")
     sys.exit(1 if diff else 0)

@@ -74,18 +74,24 @@ def test_bad_input_is_refused_before_anything_runs(cli, finished, args, fragment
 
 
 def test_memory_estimate_grows_with_what_it_holds():
-    base = {"runs": 20, "episodes": 500, "agent": {"hidden": [64, 64], "memory_size": 10_000, "batch_size": 128,
-                                                   "optimizer": "adamw", "amsgrad": True}}
+    from gymlab.configs.experiment import resolve_config
+
+    base = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "20"), ("episodes", "500")])
     small = memory.estimate(base, 4, 2, 200)
     assert 0 < small["total"] < 2e9  # the study's DQN fits on any machine
-    bigger = memory.estimate({**base, "agent": {**base["agent"], "memory_size": 1_000_000}}, 4, 2, 200)
+    bigger = memory.estimate(base.with_agent(memory_size=1_000_000), 4, 2, 200)
     assert bigger["replay memory"] == 100 * small["replay memory"] and bigger["total"] > small["total"]
-    assert memory.estimate({**base, "runs": 40}, 4, 2, 200)["total"] > small["total"]
+    assert memory.estimate(base.replace(runs=40), 4, 2, 200)["total"] > small["total"]
+    reinforce = memory.estimate(resolve_config("reinforce", "CartPole-v0"), 4, 2, 200)
+    assert "episode buffers" in reinforce and "replay memory" not in reinforce
     assert memory.available_bytes() > 0
 
 
 def test_check_fits_compares_with_what_is_available(monkeypatch):
-    cfg = {"env": "CartPole-v0", "runs": 2, "episodes": 10, "agent": {"hidden": [8], "memory_size": 100}}
+    from gymlab.configs.experiment import resolve_config
+
+    cfg = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "2"), ("episodes", "10"), ("hidden", "[8]"),
+                                                          ("memory_size", "200")])
     memory.check_fits(cfg)
     monkeypatch.setattr(memory, "available_bytes", lambda: 1000)
     with pytest.raises(memory.ExperimentError, match="needs about .* but 0.0 MB is available"):

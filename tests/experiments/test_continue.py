@@ -38,7 +38,7 @@ def test_continuing_equals_the_larger_budget_from_the_start(fake, tmp_path, firs
     assert_same_results(fresh, out)
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["status"] == "complete" and meta["episodes_done"] == then and meta["sessions"] == 2
-    assert results.load(out).config == config(episodes=then) and results.load(out).summary["episodes"] == then
+    assert results.load(out).config == config(episodes=then).to_dict() and results.load(out).summary["episodes"] == then
     assert not (out / "checkpoint").exists()
 
 

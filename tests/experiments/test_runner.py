@@ -33,7 +33,7 @@ def test_a_complete_folder_has_the_documented_files(fake, tmp_path):
     out = run(fake_config(), tmp_path / "exp")
     assert sorted(p.name for p in out.iterdir()) == [".gymlab.lock", "config.yaml", "continuation.safetensors",
                                                      "metadata.json", "params", "records.parquet", "summary.json"]
-    assert yaml.safe_load((out / "config.yaml").read_text()) == fake_config()
+    assert yaml.safe_load((out / "config.yaml").read_text()) == fake_config().to_dict()
     meta = json.loads((out / "metadata.json").read_text())
     assert meta["status"] == "complete" and meta["seed"] == 0 and meta["episodes_done"] == 10
     assert {"gymlab", "jax", "gymnasium", "python"} <= meta["versions"].keys()
@@ -117,7 +117,7 @@ def test_a_damaged_checkpoint_is_a_one_line_error(fake, tmp_path):
 def test_load_api_and_damaged_files(fake, tmp_path):
     out = run(fake_config(), tmp_path / "exp")
     res = results.load(out)
-    assert res.config == fake_config() and res.metadata["status"] == "complete"
+    assert res.config == fake_config().to_dict() and res.metadata["status"] == "complete"
     assert list(res.records.columns) == COLUMNS and res.summary["runs"] == 3
     params = results.load_params(out, 1)
     assert set(params) == {"w"} and params["w"].shape == (4,)

@@ -1,7 +1,8 @@
 """The runner's numpy-only summary.json equals the pandas/scipy statistics it replaced on the train path,
 and `gymlab train` imports neither pandas nor scipy. Every number is bit for bit scipy's and pandas'
 except the bootstrap CI's two bounds: the standard library's normal quantile differs from scipy's ndtri
-in the last bit, which moves a bound by a few ulps (measured: <= 1.2e-15 relative, half of them exact)."""
+in the last bit, which moves a bound by a few ulps (measured: <= 1.2e-15 relative, half of them exact).
+With scipy's normal (`normal="scipy"`) the one bootstrap is scipy.stats.bootstrap's BCa bit for bit."""
 
 from __future__ import annotations
 
@@ -14,23 +15,41 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import scipy.stats
 
 from gymlab.store import records as records_mod
 from gymlab.store import results
+from gymlab.stats import bootstrap, summary
 from gymlab.stats import core as stats
-from gymlab.stats import summary
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "report"))
 from conftest import synthetic_records  # noqa: E402  (tests/report's learning curves)
 
 
+def scipy_bca(values: np.ndarray, confidence: float = stats.CONFIDENCE, seed: int = stats.BOOTSTRAP_SEED,
+              statistic=np.mean) -> tuple[float, float]:
+    """scipy.stats.bootstrap's BCa CI (the percentile one where BCa is not finite), as gymlab 0.2.1 called it."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 2:
+        return math.nan, math.nan
+    if np.ptp(values) == 0:
+        return float(values[0]), float(values[0])
+    for method in ("BCa", "percentile"):
+        res = scipy.stats.bootstrap((values,), statistic, confidence_level=confidence, n_resamples=9999,
+                                    method=method, rng=np.random.default_rng(seed))
+        low, high = res.confidence_interval
+        if np.isfinite(low) and np.isfinite(high):
+            break
+    return float(low), float(high)
+
+
 def scipy_reference(config: dict, frame: pd.DataFrame) -> dict:
-    """summarize as it was before summary.py: pandas run table, scipy's BCa bootstrap (stats.bootstrap_ci)."""
+    """summarize as it was before summary.py: pandas run table, scipy's BCa bootstrap."""
     spec = stats.get_spec(config["env"])
     finite, excluded = stats.split_finite(frame)
     table = stats.run_table(finite, spec)
     conv = table["converged_length"].to_numpy()
-    low, high = stats.bootstrap_ci(conv)
+    low, high = scipy_bca(conv)
     converged = {"n": conv.size, "mean": conv.mean() if conv.size else math.nan,
                  "std": conv.std(ddof=1) if conv.size > 1 else math.nan, "ci_low": low, "ci_high": high,
                  "confidence": stats.CONFIDENCE}
@@ -67,7 +86,7 @@ def test_numpy_summary_equals_the_pandas_scipy_one(env, kwargs):
     same_summary(summary.summarize_records(config, as_arrays(frame)), scipy_reference(config, frame))
 
 
-def test_bootstrap_ci_equals_scipys_bca_on_many_samples():
+def test_the_bootstrap_equals_scipys_bca_on_many_samples():
     rng = np.random.default_rng(5)
     samples = [rng.normal(100, 30, n) for n in (2, 3, 5, 20, 37)] + [rng.integers(0, 4, n).astype(float) for n in (4, 20)]
     samples += [np.r_[np.full(19, 200.0), 150.0], np.r_[np.full(10, 9.0), np.full(10, 10.0)], np.array([1.0, 1.0])]
@@ -75,9 +94,14 @@ def test_bootstrap_ci_equals_scipys_bca_on_many_samples():
     exact = 0
     for i, values in enumerate(samples):
         for seed, conf in ((0, 0.95), (3, 0.9)):
-            got, want = summary.bootstrap_mean_ci(values, conf, seed=seed), stats.bootstrap_ci(values, conf, seed=seed)
+            want = scipy_bca(values, conf, seed=seed)
+            got = bootstrap.bootstrap_ci(values, conf, seed=seed, normal="stdlib")
             assert np.allclose(got, want, rtol=CI_REL, atol=0, equal_nan=True), (i, got, want)
             exact += np.array_equal(got, want, equal_nan=True)
+            assert np.array_equal(bootstrap.bootstrap_ci(values, conf, seed=seed, normal="scipy"), want, equal_nan=True)
+            want_iqm = scipy_bca(values, conf, seed=seed, statistic=stats.iqm)  # ranking.json's IQM CIs
+            assert np.array_equal(stats.bootstrap_ci(values, conf, seed=seed, statistic=stats.iqm), want_iqm,
+                                  equal_nan=True), (i, want_iqm)
     assert exact >= len(samples)  # at least half of the 2 x len(samples) intervals are bit for bit scipy's
 
 

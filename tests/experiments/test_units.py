@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from gymlab.backends import units
+from gymlab.backends import local, units
 from gymlab.errors import ExperimentError
 
 
@@ -32,24 +32,17 @@ def test_granules_hold_whole_vmap_groups_per_device():
 ])
 def test_a_sweep_group_is_split_into_units_of_whole_cells_unless_that_leaves_fewer(cells, per_cell, mode, devices,
                                                                                      workers, expected):
-    group = {"runs": cells * per_cell, "cells": [f"c{i}" for i in range(cells)]}
+    from gymlab.configs.experiment import resolve_config
+
+    group = resolve_config("dqn", "CartPole-v0").replace(runs=cells * per_cell, cells=tuple(f"c{i}" for i in range(cells)))
     split = units.unit_runs(group, mode, devices, workers)
     assert [[r.start, r.stop] for r in split] == expected
     whole_cells = all(len(r) % per_cell == 0 for r in split)
-    assert whole_cells or split == units.unit_runs({"runs": cells * per_cell}, mode, devices, workers)
-
-
-def test_the_compile_group_ignores_runs_episodes_and_seed():
-    from gymlab.configs.experiment import resolve_config
-
-    a = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "3"), ("seed", "1")])
-    b = resolve_config("dqn", "CartPole-v0", overrides=[("runs", "5"), ("episodes", "7")])
-    c = resolve_config("dqn", "CartPole-v0", overrides=[("lr", "0.123")])
-    assert units.compile_group(a) == units.compile_group(b) != units.compile_group(c)
+    assert whole_cells or split == units.unit_runs(group.replace(cells=()), mode, devices, workers)
 
 
 def test_an_unknown_backend_or_an_address_without_ray_is_refused():
-    with pytest.raises(ExperimentError, match="unknown backend 'slurm'"), units.open_backend("slurm"):
+    with pytest.raises(ExperimentError, match="unknown backend 'slurm'"), local.open_backend("slurm"):
         pass
-    with pytest.raises(ExperimentError, match="--address needs --backend ray"), units.open_backend("local", "h:1"):
+    with pytest.raises(ExperimentError, match="--address needs --backend ray"), local.open_backend("local", "h:1"):
         pass

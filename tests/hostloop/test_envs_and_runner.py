@@ -69,7 +69,7 @@ def test_bad_ids_and_configs():
 def _exp(episodes=4, chunk=2):
     cfg = config.resolve_config("reinforce", "CartPole-v0", overrides=[
         ("runs", "2"), ("episodes", str(episodes)), ("chunk_episodes", str(chunk))])
-    return dict(cfg, env="gymnasium:CartPole-v0")
+    return cfg.replace(env="gymnasium:CartPole-v0")
 
 
 def test_the_runner_trains_resumes_bit_identically_and_writes_the_usual_folder(tmp_path, monkeypatch):

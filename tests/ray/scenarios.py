@@ -29,7 +29,8 @@ _jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout:
 from gymlab.configs.experiment import parse_set, resolve_config  # noqa: E402
 from gymlab.experiments.runner import run_experiment  # noqa: E402
 from gymlab.sweeps.run import run_sweep  # noqa: E402
-from gymlab.backends.units import make_trainer, open_backend  # noqa: E402
+from gymlab.backends.local import open_backend  # noqa: E402
+from gymlab.backends.units import make_trainer  # noqa: E402
 
 from ray_helpers import SWEEPS, episodes_saved  # noqa: E402
 

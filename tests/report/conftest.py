@@ -38,12 +38,13 @@ def synthetic_records(env: str, runs: int = 4, episodes: int = 150, speed: float
 
 
 def write_folder(path: Path, algo: str, env: str, agent: dict | None = None, metadata: dict | None = None,
-                 records: pd.DataFrame | None = None, **kwargs) -> Path:
-    """A results folder with `records` (default: `synthetic_records(env, **kwargs)`); returns its path."""
+                 records: pd.DataFrame | None = None, exp_seed: int = 0, **kwargs) -> Path:
+    """A results folder with `records` (default: `synthetic_records(env, **kwargs)`) and the experiment seed
+    `exp_seed` in its config; returns its path."""
     path.mkdir(parents=True, exist_ok=True)
     records = synthetic_records(env, **kwargs) if records is None else records
     config = {"algo": algo, "env": env, "preset": None, "runs": int(records["run"].nunique()),
-              "episodes": int(records["episode"].nunique()), "seed": 0, "chunk_episodes": 50,
+              "episodes": int(records["episode"].nunique()), "seed": exp_seed, "chunk_episodes": 50,
               "agent": agent or {"lr": 1e-3}}
     meta = {"versions": {"gymlab": "0.1.0", "jax": "0.10.2", "gymnasium": "1.2.0", "python": "3.11.9"},
             "machine": {"cpu": "test cpu", "cpu_count": 2, "jax_backend": "cpu", "jax_devices": 2},
@@ -91,20 +92,6 @@ def constant():
     return constant_records
 
 
-def _sweep_rows(records: pd.DataFrame, env: str, cell: str, phase: str, values: dict) -> pd.DataFrame:
-    """sweep.parquet rows of one cell's records, as the sweep documents them (docs/architecture.md)."""
-    from gymlab.stats import core as stats
-
-    spec = get_spec(env)
-    table = stats.run_table(records, spec)
-    return pd.DataFrame({"cell": cell, "phase": phase, "run": table.index.astype(int), **values,
-                         "converged_mean": table["converged_length"].to_numpy(float),
-                         "mean_all": records.groupby("run")["length"].mean().to_numpy(float),
-                         "solved": table["episodes_to_solve"].notna().to_numpy(),
-                         "episodes_to_solve": table["episodes_to_solve"].to_numpy(float),
-                         "finite": table["finite"].to_numpy(bool)})
-
-
 def sweep_records(env: str, runs: int, episodes: int, level: float, seed: int, unstable: int = 0) -> pd.DataFrame:
     """Runs rising to a plateau `level` (0: the worst length, 1: the best) of the way, spread over runs by
     draws from `seed` alone (so cells with one seed have paired runs); the last `unstable` runs diverge
@@ -131,42 +118,49 @@ def sweep_records(env: str, runs: int, episodes: int, level: float, seed: int, u
 
 
 def write_sweep(path: Path, algo: str, env: str, grid: dict[str, list], level, runs: int = 6, episodes: int = 300,
-                confirm: int = 0, unstable=lambda values: 0, base: dict | None = None) -> Path:
-    """A sweep folder over the Cartesian `grid`: each cell a results folder whose runs reach `level(values)`
-    (see `sweep_records`); `unstable(values)` runs of a cell diverge. All cells share the records' seed
-    (common random numbers); the confirm phase re-runs the top cells with another seed."""
+                confirm: int = 0, unstable=lambda values: 0, base: dict | None = None, ranking: bool = True) -> Path:
+    """A sweep folder over the Cartesian `grid` as `gymlab sweep` writes one: each cell a results folder whose
+    runs reach `level(values)` (see `sweep_records`); `unstable(values)` runs of a cell diverge. All cells
+    share the records' seed (common random numbers); the confirm phase re-runs the top `confirm` cells of the
+    search ranking with another seed. sweep.parquet and ranking.json (unless not `ranking`) come from the
+    sweep's own scorer, `gymlab.stats.sweep_scores`."""
     import itertools
 
     from gymlab.stats import core as stats
+    from gymlab.stats import sweep_scores
+    from gymlab.store import files
 
     keys = list(grid)
-    cells = [dict(zip(keys, combo)) for combo in itertools.product(*grid.values())]
     name = lambda values: ",".join(f"{k}={v}" for k, v in values.items())  # noqa: E731
+    cells = [{"name": name(v), "values": v} for v in (dict(zip(keys, combo)) for combo in itertools.product(*grid.values()))]
     base = base or {"lr": 1e-4, "gamma": 1.0, "hidden": [64]}
-    frames = []
+    higher = get_spec(env).length_goal == "max"
 
-    def cell(values: dict, phase: str, seed: int) -> None:
-        folder = path / ("cells" if phase == "search" else "confirm") / name(values)
-        records = sweep_records(env, runs, episodes, level(values), seed, unstable(values))
-        write_folder(folder, algo, env, agent={**base, **values}, records=records)
-        (folder / "summary.json").write_text(json.dumps(stats.summarize(SimpleNamespace(
-            config={"algo": algo, "env": env}, metadata={}, records=records))))
-        frames.append(_sweep_rows(records, env, name(values), phase, values))
+    def phase_rows(chosen: list[dict], phase: str, seed: int) -> pd.DataFrame:
+        frames = []
+        for c in chosen:
+            folder = path / ("cells" if phase == "search" else "confirm") / c["name"]
+            records = sweep_records(env, runs, episodes, level(c["values"]), seed, unstable(c["values"]))
+            write_folder(folder, algo, env, agent={**base, **c["values"]}, records=records, exp_seed=seed)
+            (folder / "summary.json").write_text(json.dumps(stats.summarize(SimpleNamespace(
+                config={"algo": algo, "env": env}, metadata={}, records=records))))
+            frames.append(sweep_scores.run_rows(records, env, c["name"], phase, c["values"]))
+        return pd.concat(frames, ignore_index=True)
 
-    for values in cells:
-        cell(values, "search", seed=0)
+    rows = phase_rows(cells, "search", seed=0)
+    ranked = sweep_scores.search_ranking(rows, cells, higher)
     if confirm:
-        search = pd.concat(frames)
-        order = search[search["finite"]].groupby("cell")["converged_mean"].mean()
-        best = order.sort_values(ascending=get_spec(env).length_goal == "min").index[:confirm]
-        for values in cells:
-            if name(values) in best:
-                cell(values, "confirm", seed=100)
+        top = {s["cell"] for s in ranked["cells"][:confirm]}
+        chosen = [c for c in cells if c["name"] in top]
+        confirm_rows = phase_rows(chosen, "confirm", seed=100)
+        ranked["confirm"] = sweep_scores.confirm_phase(confirm_rows, chosen, higher, confirm, 100)
+        rows = pd.concat([rows, confirm_rows], ignore_index=True)
     spec = {"algo": algo, "env": env, "preset": "study", "runs": runs, "episodes": episodes, "seed": 0,
-            "mode": "grid", "keys": keys, "cells": [{"name": name(v), "values": v} for v in cells],
-            "base": base, "confirm": confirm}
+            "mode": "grid", "keys": keys, "cells": cells, "base": base, "confirm": confirm}
     (path / "sweep.yaml").write_text(yaml.safe_dump(spec, sort_keys=False))
-    pd.concat(frames, ignore_index=True).to_parquet(path / "sweep.parquet")
+    rows.to_parquet(path / "sweep.parquet", index=False)
+    if ranking:
+        files.write_json(path / "ranking.json", ranked)
     return path
 
 

@@ -10,9 +10,8 @@ import pytest
 from gymlab.errors import GymlabError
 from gymlab.stats import core as stats
 from gymlab.plots.budget import budget_curve, budget_figure, budget_grid, budget_reached
-from gymlab.store.folders import load_experiment
-from gymlab.stats.sweep_read import _prob_better
 from gymlab.report.budget import budget_section
+from gymlab.store import results
 
 
 def ramp(runs: int, episodes: int, offset: float = 0.0) -> pd.DataFrame:
@@ -43,7 +42,7 @@ def test_budget_grid_spans_one_window_to_the_end():
 
 
 def test_budget_reached(make_folder, constant, tmp_path):
-    exp = load_experiment(make_folder(tmp_path / "c", "dqn", "CartPole-v0", records=constant([150, 190, 196, 199], 300)))
+    exp = results.load(make_folder(tmp_path / "c", "dqn", "CartPole-v0", records=constant([150, 190, 196, 199], 300)))
     curve = budget_curve(exp)
     assert np.allclose(curve["mean"], 183.75)  # constant lengths: the same at every budget
     assert budget_reached(curve, 183.0, True) == {"first_in_ci": 100, "first_mean_reaches": 100}
@@ -53,7 +52,7 @@ def test_budget_reached(make_folder, constant, tmp_path):
 @pytest.fixture
 def acrobot(make_folder, tmp_path):
     """REINFORCE on Acrobot-v1 with 300 and 600 episodes (the second keeps improving)."""
-    return [load_experiment(make_folder(tmp_path / f"rf{n}", "reinforce", "Acrobot-v1", runs=5, episodes=n,
+    return [results.load(make_folder(tmp_path / f"rf{n}", "reinforce", "Acrobot-v1", runs=5, episodes=n,
                                         speed=0.3, seed=n)) for n in (300, 600)]
 
 
@@ -71,7 +70,7 @@ def test_budget_figure_draws_one_band_per_folder_and_the_study_number(acrobot):
 
 
 def test_budget_figure_refuses_two_experiments(folders):
-    exps = [load_experiment(folders[("dqn", "CartPole-v0")]), load_experiment(folders[("reinforce", "CartPole-v0")])]
+    exps = [results.load(folders[("dqn", "CartPole-v0")]), results.load(folders[("reinforce", "CartPole-v0")])]
     with pytest.raises(GymlabError, match="one \\(algo, env\\)"):
         budget_figure([("a", exps[0]), ("b", exps[1])])
 
@@ -92,10 +91,3 @@ def test_iqm_and_its_ci():
     low, high = stats.bootstrap_ci(values, statistic=stats.iqm)
     assert low < 4.5 < high and (low, high) == stats.bootstrap_ci(values, statistic=stats.iqm)
     assert stats.bootstrap_ci(values) != (low, high)  # the mean's CI is another one
-
-
-def test_vectorised_probability_of_improvement_is_the_stats_one():
-    rng = np.random.default_rng(3)
-    x, y = rng.integers(0, 5, (2, 30)).astype(float)  # many ties
-    assert _prob_better(x, y) == pytest.approx(stats.probability_of_improvement(x, y))
-    assert _prob_better(-x, -y) == pytest.approx(stats.probability_of_improvement(x, y, higher_is_better=False))

@@ -6,7 +6,8 @@ import pytest
 
 from gymlab.errors import GymlabError
 from gymlab.plots.figures import figure_plan, plot_folders
-from gymlab.store.folders import config_differences, load_experiments
+from gymlab.store.labels import config_differences
+from gymlab.store.results import load_all
 
 PNG_MAGIC, PDF_MAGIC = b"\x89PNG", b"%PDF"
 
@@ -27,7 +28,7 @@ def test_several_folders_add_one_comparison_per_env(folders, tmp_path):
 def test_folders_of_one_algo_and_env_make_an_ablation_labelled_by_config(make_folder, tmp_path):
     dirs = [make_folder(tmp_path / f"lr{i}", "reinforce", "CartPole-v0", agent={"lr": lr, "hidden": 64}, runs=2,
                         episodes=30) for i, lr in enumerate((1e-3, 5e-4))]
-    plan = figure_plan(load_experiments(dirs))
+    plan = figure_plan(load_all(dirs))
     stem, _, series = plan[-1]
     assert stem == "ablation_reinforce_CartPole-v0"
     assert [label for label, _ in series] == ["agent.lr=0.001", "agent.lr=0.0005"]

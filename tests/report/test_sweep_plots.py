@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 
 import numpy as np
 import pandas as pd
@@ -17,10 +18,16 @@ PNG_MAGIC, PDF_MAGIC = b"\x89PNG", b"%PDF"
 
 
 def hand_iqms(folder, phase="search") -> pd.Series:
-    """IQM (25% trimmed from each end) of each cell's finite runs, straight from sweep.parquet."""
+    """IQM (25% trimmed from each end) of each cell's runs (non-finite ones too: the sweep scores the lengths
+    they played), straight from sweep.parquet."""
     rows = pd.read_parquet(folder / "sweep.parquet")
-    rows = rows[(rows["phase"] == phase) & rows["finite"]]
+    rows = rows[rows["phase"] == phase]
     return rows.groupby("cell")["converged_mean"].apply(lambda s: scipy.stats.trim_mean(s, 0.25))
+
+
+def written_iqms(folder) -> dict[str, float]:
+    """The search cells' IQMs as the sweep wrote them into ranking.json."""
+    return {c["cell"]: c["iqm"] for c in json.loads((folder / "ranking.json").read_text())["cells"]}
 
 
 @pytest.mark.parametrize("key, values, log", [
@@ -40,6 +47,7 @@ def test_sensitivity_draws_iqm_runs_and_the_marks(lr_sweep):
     np.testing.assert_allclose(iqm_line.get_xdata(), lrs)
     expected = hand_iqms(lr_sweep)
     np.testing.assert_allclose(iqm_line.get_ydata(), [expected[f"lr={v}"] for v in lrs])
+    assert list(iqm_line.get_ydata()) == [written_iqms(lr_sweep)[f"lr={v}"] for v in lrs]  # ranking.json's, exactly
     scatters = [c for c in ax.collections if isinstance(c, PathCollection)]
     assert sum(len(c.get_offsets()) for c in scatters) == 4 * 6  # every search run
     crosses = [c for c in scatters if c.get_alpha() == 0.7]
@@ -52,7 +60,7 @@ def test_sensitivity_draws_iqm_runs_and_the_marks(lr_sweep):
     assert ("--", 1e-4) in vlines and ("-", 1e-3) in vlines  # the preset's lr and the chosen lr
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "chosen (confirmed best): lr=0.001" in labels and "preset (study): lr=0.0001" in labels
-    assert "non-finite run (excluded)" in labels
+    assert "non-finite run (scored as played)" in labels
 
 
 def test_sensitivity_of_a_grid_has_one_line_per_other_value(grid_sweep):
@@ -85,8 +93,10 @@ def test_top_curves_read_the_cells_records(lr_sweep):
     fig = top_curves_figure(load_sweep(lr_sweep), top=2)
     ax_len = fig.axes[1]
     curves = [line for line in ax_len.get_lines() if line.get_label().startswith("#")]
-    assert [c.get_label().split(":")[0] for c in curves] == ["#1 lr=0.001 (chosen)", "#2 lr=0.003"]
-    assert "2 non-finite excluded" in curves[1].get_label()
+    assert [c.get_label().split(":")[0] for c in curves] == ["#1 lr=0.001 (chosen)", "#2 lr=0.0003"]
+    every = top_curves_figure(load_sweep(lr_sweep), top=4).axes[1].get_lines()
+    unstable = next(line for line in every if line.get_label().startswith("#3 lr=0.003"))  # its diverged runs cost it
+    assert "2 non-finite excluded" in unstable.get_label()
     records = pd.read_parquet(lr_sweep / "cells" / "lr=0.001" / "records.parquet")
     np.testing.assert_allclose(curves[0].get_ydata(), records.groupby("episode")["length"].mean())
 

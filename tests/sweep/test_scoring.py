@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from gymlab.stats import core as stats
 from gymlab.stats import sweep_scores as sweep_score
 
 
@@ -23,8 +24,8 @@ def rows_of(cells: dict[str, list[float]], solved=None, finite=None) -> pd.DataF
 
 
 def test_iqm_is_the_mean_of_the_middle_half():
-    assert sweep_score.iqm(np.arange(1.0, 9.0)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
-    assert sweep_score.iqm(np.array([0.0, 10.0, 10.0, 1000.0])) == pytest.approx(10.0)
+    assert stats.iqm(np.arange(1.0, 9.0)) == pytest.approx(4.5)  # mean of 3, 4, 5, 6
+    assert stats.iqm(np.array([0.0, 10.0, 10.0, 1000.0])) == pytest.approx(10.0)
 
 
 def test_cell_scores_and_ranking():

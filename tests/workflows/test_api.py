@@ -3,6 +3,8 @@ and evaluate, and bad input as one GymlabError carrying the CLI's message."""
 
 from __future__ import annotations
 
+import json
+import re
 import subprocess
 import sys
 
@@ -30,7 +32,7 @@ def study_and_tuned(tmp_path_factory):
 
 def test_import_gymlab_is_light_and_the_api_is_at_the_top(trained_api_folder):
     code = ("import sys, gymlab; assert 'jax' not in sys.modules and 'pandas' not in sys.modules; "
-            "assert {'train', 'load', 'reproduce', 'Results', 'GymlabError'} <= set(dir(gymlab)); "
+            "assert {'train', 'sweep', 'load', 'reproduce', 'Results', 'Sweep', 'GymlabError'} <= set(dir(gymlab)); "
             f"res = gymlab.load({str(trained_api_folder)!r}); assert 'jax' not in sys.modules, 'load imported JAX'; "
             "assert isinstance(res, gymlab.Results) and issubclass(gymlab.GymlabError, Exception); "
             "print(len(res.records))")
@@ -51,7 +53,7 @@ def test_train_takes_python_values_and_equals_the_cli(tmp_path, cli_main):
                        hidden=(16, 8), discount_policy_gradient=False, **TINY)
     assert res.config == resolve_config("reinforce", "CartPole-v0", overrides=[
         ("lr_policy", str(float(np.float32(2e-3)))), ("hidden", "16,8"), ("discount_policy_gradient", "false"),
-        ("runs", "2"), ("episodes", "6"), ("chunk_episodes", "3")])
+        ("runs", "2"), ("episodes", "6"), ("chunk_episodes", "3")]).to_dict()
     code, _, err = cli_main(["train", "reinforce", "CartPole-v0", "--runs", "2", "--episodes", "6", "--quiet",
                              "--set", f"lr_policy={float(np.float32(2e-3))}", "--set", "hidden=16,8",
                              "--set", "discount_policy_gradient=false", "--set", "chunk_episodes=3",
@@ -143,3 +145,86 @@ def test_train_writes_tensorboard_and_continues_a_finished_folder(study_and_tune
     res = gymlab.train("reinforce", "CartPole-v0", out=out, tensorboard=tb, **TINY)
     assert_same_results(out, study_and_tuned[0].path)
     assert_events_match_records(tb, res.records)
+
+
+SWEEP = {"runs": 2, "episodes": 3, "chunk_episodes": 3, "hidden": (16,), "quiet": True}
+SWEEP_CLI = ["--runs", "2", "--episodes", "3", "--set", "chunk_episodes=3", "--set", "hidden=16", "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    """gymlab.sweep of REINFORCE on CartPole-v0: a tied 2-value grid, 2 runs x 3 episodes, both cells confirmed."""
+    out = tmp_path_factory.mktemp("api-sweep") / "sweep"
+    return gymlab.sweep("reinforce", "CartPole-v0", out, grid={("lr_policy", "lr_value"): [1e-3, np.float64(2e-3)]},
+                        confirm=2, **SWEEP)
+
+
+def test_sweep_takes_python_values_and_equals_the_cli(swept, tmp_path, cli_main):
+    assert isinstance(swept, gymlab.Sweep) and gymlab.sweep is gymlab.workflows.api.sweep
+    assert swept.cells == ["lr_policy=lr_value=0.001", "lr_policy=lr_value=0.002"]
+    assert swept.best == swept.ranking["confirm"]["confirmed_best"] and swept.best in swept.cells
+    assert set(swept.rows["phase"]) == {"search", "confirm"} and len(swept.rows) == 2 * 2 * 2
+    code, out, err = cli_main(["sweep", "reinforce", "CartPole-v0", "--grid", "lr_policy,lr_value=1e-3,2e-3",
+                               "--confirm", "2", *SWEEP_CLI, "--json", "--out", tmp_path / "cli"])
+    assert code == 0, err
+    assert json.loads(out) == json.loads((swept.path / "ranking.json").read_text())
+    for name in swept.cells:
+        assert_same_results(swept.path / "cells" / name, tmp_path / "cli" / "cells" / name)
+
+
+def test_a_sweep_cell_is_a_results_and_a_rerun_trains_nothing(swept, monkeypatch):
+    best, other = swept.cell(), swept.cell(swept.cells[1])
+    assert isinstance(best, gymlab.Results) and best.path == swept.path / "cells" / swept.best
+    assert other.config["agent"]["lr_policy"] == other.config["agent"]["lr_value"] == 2e-3
+    assert swept.cell(swept.best, confirm=True).path == swept.path / "confirm" / swept.best
+    with pytest.raises(gymlab.GymlabError, match="no search cell 'lr=1' in .*; known: lr_policy=lr_value=0.001"):
+        swept.cell("lr=1")
+    from gymlab.configs import algorithms
+
+    monkeypatch.setattr(algorithms, "batched", lambda t: pytest.fail("trained again"))
+    again = gymlab.sweep("reinforce", "CartPole-v0", swept.path, grid={"lr_policy,lr_value": [1e-3, 2e-3]},
+                         confirm=2, **SWEEP)
+    assert again.ranking == swept.ranking and again.rows.equals(swept.rows)
+
+
+@pytest.mark.parametrize("call, args", [
+    (dict(grid={"lr_polcy": [1e-3]}), ["--grid", "lr_polcy=1e-3"]),
+    (dict(grid={"lr_policy": [-1e-3, 1e-3]}), ["--grid", "lr_policy=-1e-3,1e-3"]),
+    (dict(grid={"hidden": [(16, 16), "wide"]}), ["--grid", "hidden=16x16,wide"]),
+    (dict(), []),
+    (dict(random=3, space={"hidden": ("log", 16, 128)}), ["--random", "3", "--space", "hidden=log:16:128"]),
+    (dict(random=3, space={"lr_policy": ("normal", 0, 1)}), ["--random", "3", "--space", "lr_policy=normal:0:1"]),
+    (dict(grid={"lr_policy": [1e-3, 2e-3]}, confirm=3), ["--grid", "lr_policy=1e-3,2e-3", "--confirm", "3"]),
+    (dict(grid={"lr_policy": [1e-3]}, lr_policy=1e-4), ["--grid", "lr_policy=1e-3", "--set", "lr_policy=1e-4"]),
+    (dict(grid={"lr_policy": [1e-3]}, preset="fast"), ["--grid", "lr_policy=1e-3", "--preset", "fast"]),
+    (dict(grid={"lr_policy": [1e-3]}, backend="slurm"), ["--grid", "lr_policy=1e-3", "--backend", "slurm"]),
+], ids=["key", "value", "tuple", "nothing", "structural", "distribution", "confirm", "set-and-swept", "preset",
+        "backend"])
+def test_bad_sweep_input_is_one_gymlab_error_with_the_cli_message(tmp_path, cli_main, call, args):
+    with pytest.raises(gymlab.GymlabError) as info:
+        gymlab.sweep("reinforce", "CartPole-v0", tmp_path / "api", **(SWEEP | call))
+    code, _, err = cli_main(["sweep", "reinforce", "CartPole-v0", *args, *SWEEP_CLI, "--out", tmp_path / "cli"])
+    assert code == 2 and err == f"error: {info.value}\n"
+    assert not (tmp_path / "api").exists() and not (tmp_path / "cli").exists()
+
+
+@pytest.mark.parametrize("call, says", [
+    (dict(grid={"lr_policy": 1e-3}), "grid lr_policy: expects a list of values, got 0.001"),
+    (dict(grid={"lr_policy": [1e-3]}, random=-1), "random must be a whole number >= 0, got -1"),
+    (dict(grid={"lr_policy": [1e-3]}, confirm="2"), "confirm must be a whole number >= 0, got '2'"),
+    (dict(random=2, space={"lr_policy": 5}), "space lr_policy: expects 'log:LO:HI'"),
+    (dict(grid={"lr_policy": [1e-3]}, runs=0), "runs must be >= 1"),
+])
+def test_bad_python_values_of_a_sweep_are_gymlab_errors(tmp_path, call, says):
+    with pytest.raises(gymlab.GymlabError, match=re.escape(says)):
+        gymlab.sweep("reinforce", "CartPole-v0", tmp_path / "api", **(SWEEP | call))
+    assert not (tmp_path / "api").exists()
+
+
+def test_a_space_of_tuples_is_the_cli_text():
+    from gymlab.workflows.api import _sweep_space
+
+    assert _sweep_space({"lr": ("log", 1e-4, 1e-2), "hidden": ("choice", (64, 64), (128,)), "double_q": "choice:true",
+                         "gamma": ("choice", [0.99, np.float32(1.0)]), "x": ("choice", True, False)}) == {
+        "lr": "log:0.0001:0.01", "hidden": "choice:64x64,128", "double_q": "choice:true",
+        "gamma": "choice:0.99,1.0", "x": "choice:true,false"}

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from gymlab import _jax_setup
+from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError, first_line
 
 EXTRA_HINT = "--backend ray needs Ray, which is the ray extra: pip install 'gymlab[ray]'"
@@ -72,10 +73,10 @@ class UnitWorker:
 
         return {"pid": os.getpid(), "devices": jax.device_count(), "pinned": self.pinned}
 
-    def init(self, exp_config: dict, keys: Any) -> Any:
+    def init(self, exp_config: ExperimentConfig, keys: Any) -> Any:
         return self.program.init(exp_config, keys)
 
-    def advance(self, exp_config: dict, carries: Any, n: int) -> tuple[Any, dict]:
+    def advance(self, exp_config: ExperimentConfig, carries: Any, n: int) -> tuple[Any, dict]:
         return self.program.advance(exp_config, carries, n)
 
 
@@ -138,13 +139,13 @@ class RayBackend:
         self.actors: list[Any] = []
         self.pids: list[int] = []
 
-    def session(self, exp_config: dict[str, Any], trainer: Any) -> _RaySession:
+    def session(self, exp_config: ExperimentConfig, trainer: Any) -> _RaySession:
         from gymlab.backends import units
 
         mode = getattr(trainer, "batch_mode", "map")
         return _RaySession(self, exp_config, units.unit_runs(exp_config, mode, self.cpus, self.workers))
 
-    def run_units(self, exp_config: dict[str, Any], work: list[tuple[range, Any]], n: int,
+    def run_units(self, exp_config: ExperimentConfig, work: list[tuple[range, Any]], n: int,
                   keys: Any = None) -> list[Any]:
         """Each (runs, carries) of `work` advanced `n` episodes (carries None: initialised from
         `keys[runs]`, the runs' keys), one result per unit in order: host carries (init) or (carries,
@@ -194,7 +195,7 @@ class RayBackend:
 class _RaySession:
     """One experiment's runs in units: `init(keys)` and `advance(carries, n)` with host (numpy) carries."""
 
-    def __init__(self, pool: RayBackend, exp_config: dict[str, Any], unit_runs: list[range]):
+    def __init__(self, pool: RayBackend, exp_config: ExperimentConfig, unit_runs: list[range]):
         self.pool, self.exp_config, self.unit_runs = pool, exp_config, unit_runs
 
     def init(self, keys: Any) -> Any:

@@ -9,31 +9,22 @@ groups of `VMAP_GROUP`, so units hold whole groups). A sweep's compile group is 
 runs are its cells' runs (given keys and per-run hyperparameters); its units hold whole cells.
 
 The runner asks a backend for a session per experiment: `session.init(keys)` gives the carries of all
-runs from their keys (`run_key(seed, i)`, or a sweep's), `session.advance(carries, n)` the next n episodes of every run (carries, records with a leading
-[runs] axis). The local backend is today's runner: one unit of all runs in this process, no Ray.
-`ray_backend.RayBackend` spreads units over Ray workers. See docs/architecture.md (backends).
+runs from their keys (`run_key(seed, i)`, or a sweep's), `session.advance(carries, n)` the next n
+episodes of every run (carries, records with a leading [runs] axis). `local.LocalBackend` is one unit
+of all runs in this process, no Ray; `ray_backend.RayBackend` spreads units over Ray workers. See
+docs/architecture.md (backends).
 """
 
 from __future__ import annotations
 
-import contextlib
-import json
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
-from gymlab.configs import algorithms as backend
-from gymlab.configs import experiment as config_mod
-from gymlab.errors import ExperimentError
-
-BACKENDS = ("local", "ray")
-
-
-def compile_group(exp_config: dict[str, Any]) -> str:
-    """What fixes the compiled program of an experiment (runs, episodes and seed do not): a cache key."""
-    return json.dumps([exp_config["algo"], exp_config["env"], exp_config["agent"]], sort_keys=True, default=str)
+from gymlab.configs import algorithms
+from gymlab.configs.experiment import ExperimentConfig, compile_group, structure
 
 
 def granule(batch_mode: str, devices: int) -> int:
@@ -51,15 +42,15 @@ def split_runs(runs: int, units: int, size: int) -> list[range]:
     return [range(a, b) for a, b in zip(bounds, bounds[1:]) if b > a]
 
 
-def unit_runs(exp_config: dict[str, Any], batch_mode: str, devices: int, units: int) -> list[range]:
+def unit_runs(exp_config: ExperimentConfig, batch_mode: str, devices: int, units: int) -> list[range]:
     """The runs of `exp_config` split into at most `units` work units of whole granules; a sweep's
-    compile group (a config with "cells") in units of whole cells too, unless that leaves fewer units."""
+    compile group (a config with `cells`) in units of whole cells too, unless that leaves fewer units."""
     size = granule(batch_mode, devices)
-    plain = split_runs(exp_config["runs"], units, size)
-    cells = len(exp_config.get("cells") or ())
+    plain = split_runs(exp_config.runs, units, size)
+    cells = len(exp_config.cells)
     if cells:
-        whole = math.lcm(size, exp_config["runs"] // cells)
-        by_cells = split_runs(exp_config["runs"], units, whole)
+        whole = math.lcm(size, exp_config.runs // cells)
+        by_cells = split_runs(exp_config.runs, units, whole)
         if len(by_cells) >= len(plain):
             return by_cells
     return plain
@@ -79,79 +70,46 @@ def join_runs(trees: Sequence[Any]) -> Any:
     return jax.tree.map(lambda *xs: np.concatenate(xs), *trees)
 
 
-def make_trainer(exp_config: dict[str, Any]) -> Any:
-    """The trainer of one run of `exp_config` (builds no program: that happens on first use)."""
-    algo = backend.get_algo(exp_config["algo"])
-    return algo.make_trainer(config_mod.agent_config(exp_config), exp_config["env"])
+def make_trainer(exp_config: ExperimentConfig) -> Any:
+    """The trainer of `exp_config`'s compile group: its agent with every traced field at the Config default
+    (the runs' values arrive in their carries: `run_hp`), so its programs are the same for any values.
+    Builds no program: that happens on first use."""
+    algo = algorithms.get_algo(exp_config.algo)
+    return algo.make_trainer(structure(exp_config.agent), exp_config.env)
+
+
+def run_hp(exp_config: ExperimentConfig, trainer: Any) -> dict[str, np.ndarray]:
+    """Every run's traced values, {name: float32 [runs]}: the config's for all runs, or for a sweep's
+    compile group (`hp` per cell) each cell's for its runs; {} for a trainer without traced values."""
+    if not hasattr(trainer, "hp_values") or not exp_config.traced_fields:
+        return {}
+    if exp_config.hp is not None:
+        per_run = exp_config.runs // len(exp_config.cells)
+        return {k: np.repeat(np.asarray(v, np.float32), per_run) for k, v in exp_config.hp.items()}
+    one = trainer.hp_values(exp_config.agent)
+    return {k: np.full(exp_config.runs, v, np.float32) for k, v in one.items()}
 
 
 class UnitProgram:
     """Runs units in this process, keeping one compiled batch per compile group (a worker holds one)."""
 
     def __init__(self):
-        self._batches: dict[str, Any] = {}
+        self._batches: dict[Any, Any] = {}
 
-    def batch(self, exp_config: dict[str, Any]) -> Any:
+    def batch(self, exp_config: ExperimentConfig) -> Any:
         key = compile_group(exp_config)
         if key not in self._batches:
-            self._batches[key] = backend.batched(make_trainer(exp_config))
+            self._batches[key] = algorithms.batched(make_trainer(exp_config))
         return self._batches[key]
 
-    def init(self, exp_config: dict[str, Any], keys: np.ndarray) -> Any:
+    def init(self, exp_config: ExperimentConfig, keys: np.ndarray) -> Any:
         """Host carries of the runs that start from the keys `keys` (one per run)."""
         import jax
 
         return jax.device_get(self.batch(exp_config).init(keys))
 
-    def advance(self, exp_config: dict[str, Any], carries: Any, n: int) -> tuple[Any, dict[str, np.ndarray]]:
+    def advance(self, exp_config: ExperimentConfig, carries: Any, n: int) -> tuple[Any, dict[str, np.ndarray]]:
         """The next `n` episodes of the runs whose host carries are `carries`: host (carries, records)."""
         import jax
 
         return jax.device_get(self.batch(exp_config).run_episodes(carries, n))
-
-
-class LocalBackend:
-    """Every run in this process, one program over all host devices (the runner as it always was)."""
-
-    name = "local"
-
-    def session(self, exp_config: dict[str, Any], trainer: Any) -> _LocalSession:
-        return _LocalSession(exp_config, backend.batched(trainer))
-
-    def close(self) -> None:
-        """Nothing to release."""
-
-
-class _LocalSession:
-    def __init__(self, exp_config: dict[str, Any], batch: Any):
-        self.exp_config, self.batch = exp_config, batch
-
-    def init(self, keys: Any) -> Any:
-        return self.batch.init(keys)
-
-    def advance(self, carries: Any, n: int) -> tuple[Any, dict]:
-        return self.batch.run_episodes(carries, n)
-
-
-@contextlib.contextmanager
-def open_backend(name: str = "local", address: str | None = None, num_cpus_per_unit: int = 1,
-                 quiet: bool = False, **ray_options: Any) -> Iterator[Any]:
-    """The backend `name` ("local" or "ray"), closed on exit (a Ray backend also on Ctrl-C or error).
-
-    `address` (else RAY_ADDRESS) joins a running Ray cluster; without one a local Ray instance is started.
-    """
-    if name not in BACKENDS:
-        raise ExperimentError(f"unknown backend {name!r}; known: {', '.join(BACKENDS)}")
-    if name == "local":
-        if address is not None:
-            raise ExperimentError("--address needs --backend ray")
-        yield LocalBackend()
-        return
-    from gymlab.backends import ray_backend
-
-    chosen = ray_backend.RayBackend(address=address, num_cpus_per_unit=num_cpus_per_unit, quiet=quiet,
-                                    **ray_options)
-    try:
-        yield chosen
-    finally:
-        chosen.close()

@@ -28,7 +28,7 @@ except ImportError:  # pragma: no cover
 
 import gymlab  # noqa: E402
 from gymlab.cli import export, inspect, reproduce, report, sweep, train, validate  # noqa: E402
-from gymlab.cli._common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, error  # noqa: E402
+from gymlab.cli._common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, error, plain_text_options  # noqa: E402
 
 app = typer.Typer(
     name="gymlab",
@@ -61,6 +61,7 @@ for _group in (train, sweep, inspect, reproduce, report, validate, export):
 def main(argv: list[str] | None = None) -> None:
     """Entry point of the `gymlab` script: the Typer app with one-line usage errors."""
     command = typer.main.get_command(app)
+    plain_text_options(command)  # `gymlab presets` without importing pydantic
     try:
         code = command.main(args=argv, prog_name="gymlab", standalone_mode=False)
     except _UsageError as e:

@@ -1,5 +1,14 @@
 """What every command module of the CLI shares: option types, one-line errors, JSON output, a spinner.
 
+Common options, defined here once (`Quiet`, `Json`) and taken by every command where they make sense:
+
+    --quiet/-q  every command but `presets` (whose printout is all it makes): no progress bars or status
+                lines; a command whose product is files (train, render, reproduce, plot, report, export,
+                faithfulness) then prints nothing, one whose product is a printout (evaluate, sweep,
+                validate) still prints that. Errors still go to stderr.
+    --json      every command: one JSON value on stdout describing what the command made (an object: its
+                files, its numbers; `presets`: the list of presets), and nothing else on stdout.
+
 Bad input prints `error: <one line>` on stderr and exits with status 2, without a traceback; Ctrl-C
 during training saves the finished chunks and exits with status 130.
 """
@@ -18,8 +27,10 @@ from gymlab.errors import GymlabError
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
-Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars or status lines.")]
-Json = Annotated[bool, typer.Option("--json", help="Print a machine-readable JSON summary on stdout.")]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars, status lines or lists of the files "
+                                                            "written (errors still go to stderr).")]
+Json = Annotated[bool, typer.Option("--json", help="Print JSON on stdout describing what the command made "
+                                                   "(nothing else goes to stdout).")]
 Dir = Annotated[Path, typer.Argument(help="A results folder written by `gymlab train`.", show_default=False)]
 Backend = Annotated[str, typer.Option("--backend", metavar="local|ray",
                                       help="Where the runs train: local (this process) or ray (a Ray cluster, "
@@ -73,10 +84,10 @@ def jax_command(command):
 
 
 def emit_json(obj: Any) -> None:
-    """`obj` as JSON on stdout (NaN and infinities as null)."""
+    """`obj` as JSON on stdout (NaN and infinities as null, paths as strings)."""
     from gymlab.store.files import json_safe
 
-    typer.echo(json.dumps(json_safe(obj), indent=2))
+    typer.echo(json.dumps(json_safe(obj), indent=2, default=str))  # paths as strings
 
 
 def print_table(title: str, columns: tuple[str, ...], rows: list[tuple], footer: tuple | None = None) -> None:
@@ -93,6 +104,70 @@ def print_table(title: str, columns: tuple[str, ...], rows: list[tuple], footer:
         t.add_section()
         t.add_row(*footer)
     Console().print(t)
+
+
+def print_plain_table(title: str, columns: tuple[str, ...], rows: list[tuple[str, ...]]) -> None:
+    """A table as plain text on stdout, without rich (it costs `gymlab presets` a third of its start-up):
+    the columns aligned, the last one wrapped to the terminal's width under its own column."""
+    import shutil
+    import textwrap
+
+    widths = [max(len(str(r[i])) for r in [columns, *rows]) for i in range(len(columns) - 1)]
+    indent = sum(w + 2 for w in widths)
+    width = max(shutil.get_terminal_size((120, 24)).columns - indent, 30)
+    lines = [title]
+    for row in [columns, *rows]:
+        head = "".join(f"{v!s:<{w}}  " for v, w in zip(row, widths))
+        last = textwrap.wrap(str(row[-1]), width) or [""]
+        lines.append((head + last[0]).rstrip())
+        lines += [" " * indent + more for more in last[1:]]
+    try:
+        typer.echo("\n".join(lines))
+    except BrokenPipeError:  # `gymlab presets | head`: the reader has what it wanted (as rich's tables did)
+        import os
+        import sys
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # nor an error at exit's flush
+
+
+def plain_text_options(command: Any) -> None:
+    """Let the `str` and `bool` options of `command` (a click Group from `typer.main.get_command`) and of
+    its subcommands, `--help` included, take a value that already has their type as it is: typer (0.29
+    here) coerces every value, even a default None, with a pydantic TypeAdapter, and importing pydantic
+    is a third of `gymlab presets`' start-up. Typer's adapter returns such a value unchanged, and any
+    other value still goes to it, so nothing a command sees changes. This sets typer's private per-option
+    runtime coercion; a typer without that hook is left as it is."""
+    try:
+        from typer._click import Context
+        from typer._coercion import RuntimeParam, build_runtime_param
+    except ImportError:  # pragma: no cover - a typer without pydantic coercion
+        return
+    known = _known_type_param_class(RuntimeParam, build_runtime_param)
+    for sub in [command, *getattr(command, "commands", {}).values()]:
+        params = list(getattr(sub, "params", ()))
+        try:  # typer makes (and caches) the --help option when it first parses
+            params.append(sub.get_help_option(Context(sub, **(getattr(sub, "context_settings", None) or {}))))
+        except (AttributeError, TypeError):  # pragma: no cover - another typer: --help coerced as it does
+            pass
+        for param in params:
+            desc = getattr(param, "type_descriptor", None)
+            if (desc is not None and getattr(param, "_runtime_param", False) is None and desc.annotation in (str, bool)
+                    and desc.file_annotation is None and desc.parameter_info.parser is None):
+                param._runtime_param = known(parameter_info=desc.parameter_info, annotation=desc.annotation)
+
+
+@functools.cache
+def _known_type_param_class(base: type, build: Any) -> type:
+    """typer's RuntimeParam that passes a value of its own type (str, bool) through and hands any other
+    to typer's coercion."""
+
+    class KnownTypeParam(base):
+        def _coerce_value(self, value: Any, param: Any, ctx: Any) -> Any:
+            if type(value) is self.annotation:
+                return value
+            return build(param.type_descriptor)._coerce_value(value, param=param, ctx=ctx)
+
+    return KnownTypeParam
 
 
 class status:

@@ -7,7 +7,8 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import Dir, Json, Quiet, emit_json, jax_command, print_table, status, user_errors
+from gymlab.cli._common import (Dir, Json, Quiet, emit_json, jax_command, print_plain_table, print_table, status,
+                               user_errors)
 
 
 def evaluate(
@@ -19,7 +20,7 @@ def evaluate(
 ) -> None:
     """Greedy evaluation of every run's final parameters: a per-run table and the mean."""
     from gymlab.envs.specs import get_spec
-    from gymlab.configs.experiment import load_yaml_config
+    from gymlab.store.files import load_yaml_config
     from gymlab.evaluation.evaluate import evaluate as run_evaluation
 
     with status(f"evaluating {path} ({episodes} episodes per run)", quiet or json_out):
@@ -48,13 +49,17 @@ def render(
     seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="Seed of the episode.")] = 0,
     fps: Annotated[int | None, typer.Option(min=1, help="Frames per second (default: the env's own).")] = None,
     quiet: Quiet = False,
+    json_out: Json = False,
 ) -> None:
-    """A video of one greedy episode of a trained run (needs the render extra)."""
+    """A video of one greedy episode of a trained run (needs the render extra); --json: {"path", "out",
+    "run", "seed", "frames"}."""
     from gymlab.evaluation.render import render as render_video
 
-    with status(f"rendering run {run} of {path}", quiet):
+    with status(f"rendering run {run} of {path}", quiet or json_out):
         frames = render_video(path, out, run=run, seed=seed, fps=fps)
-    if not quiet:
+    if json_out:
+        emit_json({"path": str(path), "out": str(out), "run": run, "seed": seed, "frames": frames})
+    elif not quiet:
         typer.echo(f"wrote {out} ({frames} frames)")
 
 
@@ -63,10 +68,7 @@ def presets(
     env: Annotated[str | None, typer.Option(help="Only this environment.")] = None,
     json_out: Json = False,
 ) -> None:
-    """The presets with their values and where each value comes from."""
-    from rich.console import Console
-    from rich.table import Table
-
+    """The presets with their values and where each value comes from (--json: a list, one object per preset)."""
     from gymlab.configs import presets as presets_mod
 
     rows = [r for r in presets_mod.list_presets()
@@ -74,14 +76,11 @@ def presets(
     if json_out:
         emit_json(rows)
         return
-    console = Console()
-    for row in rows:
-        t = Table(title=f"{row['algo']} {row['env']}: preset {row['preset']!r}", title_justify="left")
-        for col in ("key", "value", "source"):
-            t.add_column(col)
-        for key, value in row["values"].items():
-            t.add_row(key, str(value), str(row.get("sources", {}).get(key, "")))
-        console.print(t)
+    for i, row in enumerate(rows):  # plain text: rich's tables would double the start-up time
+        print_plain_table(("\n" if i else "") + f"{row['algo']} {row['env']}: preset {row['preset']!r}",
+                          ("key", "value", "source"),
+                          [(key, str(value), str(row.get("sources", {}).get(key, "")))
+                           for key, value in row["values"].items()])
 
 
 def register(app: typer.Typer) -> None:

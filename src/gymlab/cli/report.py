@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import user_errors
+from gymlab.cli._common import Json, Quiet, emit_json, user_errors
 
 
 class Band(str, Enum):
@@ -25,12 +25,17 @@ BandOpt = Annotated[Band, typer.Option(help="Band: ±1 std over runs, ±1 standa
 
 
 def plot(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the figures.")] = Path("figures"),
-         band: BandOpt = Band.std) -> None:
-    """Learning-curve figures (PNG and PDF) of results folders, as the study draws them."""
+         band: BandOpt = Band.std, quiet: Quiet = False, json_out: Json = False) -> None:
+    """Learning-curve figures (PNG and PDF) of results folders, as the study draws them; prints the files
+    written (--json: {"out", "figures"})."""
     from gymlab.plots.figures import plot_folders
 
-    for p in plot_folders(dirs, out, band.value):
-        typer.echo(str(p))
+    figures = plot_folders(dirs, out, band.value)
+    if json_out:
+        emit_json({"out": str(out), "figures": [str(p) for p in figures]})
+    elif not quiet:
+        for p in figures:
+            typer.echo(str(p))
 
 
 def report(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the report.")] = Path("report"),
@@ -38,8 +43,10 @@ def report(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the re
            command: Annotated[str | None, typer.Option(help="The command that reproduces the results.")] = None,
            band: BandOpt = Band.std,
            faithfulness: Annotated[Path | None, typer.Option(metavar="FILE", help="A faithfulness.json (`gymlab "
-                                                             "faithfulness`) to add as a section.")] = None) -> None:
-    """report.md and a self-contained report.html: gymlab's numbers beside the study's."""
+                                                             "faithfulness`) to add as a section.")] = None,
+           quiet: Quiet = False, json_out: Json = False) -> None:
+    """report.md and a self-contained report.html: gymlab's numbers beside the study's; prints the two
+    files (--json: {"out", "report_md", "report_html"})."""
     from gymlab.errors import GymlabError
     from gymlab.report.build import write_report
 
@@ -47,7 +54,10 @@ def report(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the re
         raise GymlabError(f"{faithfulness}: no such faithfulness record")
     md, page = write_report(dirs, out, ablation_dirs=ablation or (), command=command, band=band.value,
                             faithfulness=faithfulness)
-    typer.echo(f"{md}\n{page}")
+    if json_out:
+        emit_json({"out": str(out), "report_md": str(md), "report_html": str(page)})
+    elif not quiet:
+        typer.echo(f"{md}\n{page}")
 
 
 def register(app: typer.Typer) -> None:

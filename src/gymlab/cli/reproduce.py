@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
+import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import Address, Backend, CpusPerUnit, Quiet, jax_command
+from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command
 
 
 def reproduce(
@@ -31,16 +33,25 @@ def reproduce(
                                                           "pytorch` folder for the record (repeatable; those "
                                                           "under OUT/validation/ are found anyway).")] = None,
     quiet: Quiet = False,
+    json_out: Json = False,
 ) -> None:
-    """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report."""
-    from gymlab.backends import units
+    """The whole study: 4 experiments x RUNS runs, the ablation, the figures and the report; prints the
+    report's files (--json: {"out", "report_md", "report_html", "figures", "folders", "searches",
+    "faithfulness"}, the progress lines then on stderr)."""
+    from gymlab.backends import local
     from gymlab.workflows.reproduce import reproduce as run_reproduction
 
-    with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+    # with --json stdout holds the JSON alone: the progress lines the reproduction prints go to stderr
+    stdout = contextlib.redirect_stdout(sys.stderr) if json_out else contextlib.nullcontext()
+    with stdout, local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
         made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
                                 ablations=ablation_runs > 0, quiet=quiet, tensorboard=tensorboard, backend=where,
                                 searches=searches, faithfulness=faithfulness, validations=validation or ())
-    typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
+    if json_out:
+        emit_json({"out": str(out), **{k: made[k] for k in ("report_md", "report_html", "figures", "folders",
+                                                            "searches", "faithfulness")}})
+    elif not quiet:
+        typer.echo(f"report: {made['report_md']}\nreport: {made['report_html']}\nfigures: {made['figures']}")
 
 
 def register(app: typer.Typer) -> None:

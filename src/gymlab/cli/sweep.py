@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import Address, Backend, CpusPerUnit, emit_json, jax_command
+from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command
 
 Many = list[str] | None
 
@@ -46,14 +46,15 @@ def register(app: typer.Typer) -> None:
         backend: Backend = "local",
         address: Address = None,
         num_cpus_per_unit: CpusPerUnit = 1,
-        quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars or status lines.")] = False,
-        json_out: Annotated[bool, typer.Option("--json", help="Print ranking.json on stdout.")] = False,
+        quiet: Quiet = False,
+        json_out: Json = False,
     ) -> None:
-        """Train every cell of a grid or random search (one compiled program per structure), rank the cells."""
+        """Train every cell of a grid or random search (one compiled program per structure), rank the cells;
+        prints the ranking (--json: what DIR/ranking.json holds)."""
         from gymlab.sweeps import run as sweep_mod
         from gymlab.stats import sweep_scores as sweep_score
         from gymlab.sweeps import spec as sweep_spec
-        from gymlab.backends import units
+        from gymlab.backends import local
         from gymlab.configs.experiment import parse_set
 
         resolved = sweep_mod.resolve(  # bad input is refused before any backend starts
@@ -61,7 +62,7 @@ def register(app: typer.Typer) -> None:
             space=sweep_spec.parse_space(space or []), preset=preset, config_file=config,
             overrides=parse_set(set_ or []), runs=runs, episodes=episodes, seed=seed, spec_file=spec,
             confirm=confirm, yes=yes)
-        with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+        with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
             made = sweep_mod.execute(resolved, out or Path("results") / f"sweep-{algo}-{env}",
                                      progress=not json_out, quiet=quiet, backend=where)
         if json_out:

@@ -39,20 +39,20 @@ def train(
     from gymlab.experiments import runner
     from gymlab.store import files as _io
     from gymlab.store import results
-    from gymlab.backends import units
+    from gymlab.backends import local
     from gymlab.configs.experiment import parse_set, resolve_config
 
     overrides = parse_set(set_ or [])
     overrides += [(k, v) for k, v in (("runs", runs), ("episodes", episodes), ("seed", seed)) if v is not None]
     exp_config = resolve_config(algo, env, preset=preset, config_file=config, overrides=overrides)
     if print_config:
-        typer.echo(_io.dump_yaml(exp_config), nl=False)
+        typer.echo(_io.dump_yaml(exp_config.to_dict()), nl=False)
         return
-    out = out or Path("results") / f"{algo}-{env}-{exp_config['preset']}"
+    out = out or Path("results") / f"{algo}-{env}-{exp_config.preset}"
     before = runner.folder_status(out)
-    if before == "complete" and _saved_episodes(out) != exp_config["episodes"]:
+    if before == "complete" and _saved_episodes(out) != exp_config.episodes:
         before = "partial"  # a larger budget continues the complete folder
-    with units.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+    with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
         runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet, tensorboard=tensorboard,
                               backend=where)
     _, metadata, summary = results.load_json_files(out)  # the records are not needed (nor pandas)
@@ -67,7 +67,7 @@ def train(
 
 def _saved_episodes(out: Path) -> Any:
     """The episode budget in `out`'s config.yaml (None if unreadable: the runner reports that)."""
-    from gymlab.configs.experiment import load_yaml_config
+    from gymlab.store.files import load_yaml_config
 
     try:
         return load_yaml_config(out / "config.yaml").get("episodes")

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import emit_json, jax_command
+from gymlab.cli._common import Json, Quiet, emit_json, jax_command
 
 
 def validate(
@@ -19,15 +19,15 @@ def validate(
     episodes: Annotated[int, typer.Option(min=1, help="Episodes per run.")] = 500,
     seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="Experiment seed of both sides.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Folder (default results/validate-ALGO-ENV-PRESET).")] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="No progress bars.")] = False,
-    json_out: Annotated[bool, typer.Option("--json", help="Print validation.json on stdout.")] = False,
+    quiet: Quiet = False,
+    json_out: Json = False,
     reference: Annotated[str | None, typer.Option(
         help="pytorch: compare with the PyTorch reference (needs gymlab[reference]) instead.")] = None,
     reference_runs: Annotated[int | None, typer.Option(min=2, help="Runs of the reference (default --runs).")] = None,
     workers: Annotated[int, typer.Option(min=1, help="Processes training the reference's runs.")] = 2,
 ) -> None:
     """Train a preset on gymlab's compiled ENV and on gymnasium:ENV (or the PyTorch reference); do the
-    outcomes agree?"""
+    outcomes agree? Prints the verdict (--json: what OUT/validation.json holds)."""
     from gymlab.faithfulness.validate import validate as run_validation
 
     report = run_validation(algo, env, preset, runs, episodes, seed, out=out, quiet=quiet or json_out,
@@ -46,16 +46,20 @@ def faithfulness(
                                                           "found anyway).")] = None,
     parity: Annotated[bool, typer.Option("--parity/--no-parity", help="Update parity with the PyTorch "
                                          "reference (skipped without gymlab[reference]).")] = True,
-    json_out: Annotated[bool, typer.Option("--json", help="Print faithfulness.json on stdout.")] = False,
+    quiet: Quiet = False,
+    json_out: Json = False,
 ) -> None:
     """Measure how close gymlab is to PyTorch: optimizers against torch.optim's recorded steps, update
-    parity with the PyTorch reference, and the verdicts of `validate --reference pytorch` runs."""
+    parity with the PyTorch reference, and the verdicts of `validate --reference pytorch` runs; prints
+    them and the record's path (--json: what OUT/faithfulness.json holds)."""
     from gymlab.faithfulness import record as fm
 
     record = fm.measure(fm.collect_validations(out, validation or ()), parity=parity)
     path = fm.write(record, out)
     if json_out:
         emit_json(record)
+        return
+    if quiet:
         return
     opt, par = record["optimizers"], record["parity"]
     typer.echo(f"optimizers: {sum(r['passed'] for r in opt['options'])}/{len(opt['options'])} options within "

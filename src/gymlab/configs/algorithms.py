@@ -1,4 +1,4 @@
-"""The experiments layer's only doors into `gymlab.agents`, `gymlab.envs` and the presets.
+"""The doors from configs, backends, experiments and evaluation into `gymlab.agents`, `gymlab.envs` and the presets.
 
 Everything the runner, evaluation and rendering need from the other layers goes through these few
 functions, so the contract in docs/architecture.md is consumed in one place (and tests can stand in a
@@ -18,11 +18,11 @@ def get_algo(name: str) -> Any:
     return agents.get(name)
 
 
-def numeric_fields(algo: str) -> tuple[str, ...]:
-    """The fields of `algo`'s Config that travel as per-run data (carry["hp"]); the rest is structural."""
-    from gymlab.agents.core import trainer as base
+def traced_fields(algo: str) -> tuple[str, ...]:
+    """The traced fields of `algo`'s Config: per-run data (carry["hp"]); the rest is static (structure)."""
+    from gymlab.agents.core import fields
 
-    return base.numeric_fields(get_algo(algo).Config)
+    return fields.traced_fields(get_algo(algo).Config)
 
 
 def is_host_loop(trainer: Any) -> bool:
@@ -68,7 +68,6 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
     `name` None is the presets module's default preset; ValueError for an unknown one.
     """
     import dataclasses
-    import importlib
 
     from gymlab.envs.specs import is_gymnasium, preset_env
 
@@ -79,14 +78,8 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
                 raise ValueError(f"no presets for {env_id}; set values with --set or --config")
             return "default", {}
         env_id = base_id
-    try:
-        presets = importlib.import_module("gymlab.configs.presets")
-    except ModuleNotFoundError as e:  # presets are optional until they land: the Config defaults
-        if e.name != "gymlab.configs.presets":
-            raise
-        if name is not None:
-            raise ValueError(f"unknown preset {name!r} (no presets are installed)") from None
-        return "default", {}
-    resolved = name or getattr(presets, "DEFAULT_PRESET", "default")
+    from gymlab.configs import presets
+
+    resolved = name or presets.DEFAULT_PRESET
     preset = presets.get_preset(algo, env_id, name)
     return resolved, dict(preset) if isinstance(preset, dict) else dataclasses.asdict(preset)

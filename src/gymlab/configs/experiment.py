@@ -1,12 +1,20 @@
-"""The experiment config: one dict resolved from a preset, a YAML file and `--set key=value` overrides.
+"""The typed experiment config: `ExperimentConfig`, resolved once at the edge and passed as it is.
 
-Resolved form (what `config.yaml` holds and what the runner takes)::
+Every entry point (the CLI, the Python API, a sweep's cells, a results folder's config.yaml) builds one
+with `resolve_config` (preset < config file < `--set key=value` overrides) or `ExperimentConfig.from_dict`;
+the runner, the backends and the trainer take it typed. Its `agent` is the algorithm's own Config
+dataclass, whose fields are static (structure: they fix the compiled program) or traced (data: floats
+in the carry, batched over runs and sweep cells; `agents.core.fields`). `compile_group` is the static
+part, computed here and nowhere else.
+
+config.yaml holds `to_dict()`::
 
     {algo, env, preset, runs, episodes, seed, chunk_episodes, agent: {every Config field}}
 
-Precedence: preset < config file < overrides. `--set` values are YAML (`hidden=[128,128]`, `double_q=true`),
-then every value is coerced to its field's type and checked (floats must be finite; the seed fits in
-63 bits); all problems are a ValueError or an ExperimentError with a one-line message.
+(a sweep's compile group adds `cells` and `hp`). `--set` values are YAML (`hidden=[128,128]`,
+`double_q=true`), then every value is coerced to its field's type and checked on the value the program
+will see: floats finite in float32, whole numbers within int32 (the seed within 63 bits); every problem
+is a ValueError or an ExperimentError with a one-line message.
 """
 
 from __future__ import annotations
@@ -16,18 +24,138 @@ import difflib
 import math
 import types
 import typing
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-from gymlab.configs import algorithms as backend
+from gymlab.configs import algorithms
 from gymlab.errors import ExperimentError
+from gymlab.store.files import load_yaml_config
 
 EXPERIMENT_DEFAULTS: dict[str, int] = {"runs": 20, "episodes": 1000, "seed": 0, "chunk_episodes": 50}
 EXPERIMENT_MINIMA: dict[str, int] = {"runs": 1, "episodes": 1, "seed": 0, "chunk_episodes": 1}
 SEED_MAX = 2**63 - 1  # PRNG seeds are 64-bit integers
+INT32_MAX = 2**31 - 1  # counts, sizes and steps are int32 in the compiled program
+FLOAT32_MAX = 3.4028234663852886e38  # the largest finite float32: traced values are float32 in the carry
 IDENTITY_KEYS = ("algo", "env", "preset")
+
+
+@dataclasses.dataclass(frozen=True)
+class CompileGroup:
+    """What fixes an experiment's compiled program: the algorithm, the env and the agent's static fields
+    (runs, episodes, seed and traced values do not). Hashable: a cache key and a sweep's grouping."""
+
+    algo: str
+    env: str
+    static: tuple[tuple[str, Any], ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentConfig:
+    """One experiment: `runs` independent runs of `algo` on `env` for `episodes` episodes each.
+
+    Run i starts from `run_key(seed, i)`; episodes train in chunks of `chunk_episodes` (a checkpoint after
+    each). `agent` is the algorithm's Config. `cells`/`hp` are set only for a sweep's compile group (the
+    runner's experiment of several cells): the cells' folder names, and each traced field's value per cell.
+    """
+
+    algo: str
+    env: str
+    preset: str
+    agent: Any
+    runs: int = EXPERIMENT_DEFAULTS["runs"]
+    episodes: int = EXPERIMENT_DEFAULTS["episodes"]
+    seed: int = EXPERIMENT_DEFAULTS["seed"]
+    chunk_episodes: int = EXPERIMENT_DEFAULTS["chunk_episodes"]
+    cells: tuple[str, ...] = ()
+    hp: Mapping[str, tuple[float, ...]] | None = None
+
+    def __post_init__(self):
+        for key, minimum in EXPERIMENT_MINIMA.items():
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ValueError(f"{key} expects a whole number, got {value!r}")
+            if value < minimum:
+                raise ValueError(f"{key} must be >= {minimum}, got {value}")
+            if key != "seed" and value > INT32_MAX:
+                raise ValueError(f"{key} must be <= 2**31 - 1 = {INT32_MAX}, got {value}")
+        if self.seed > SEED_MAX:
+            raise ValueError(f"seed must be <= 2**63 - 1 = {SEED_MAX}, got {self.seed}")
+        _check_program_values(self.agent)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The mapping config.yaml holds (tuples as lists; `cells`/`hp` only for a sweep's compile group)."""
+        out = {"algo": self.algo, "env": self.env, "preset": self.preset, "runs": self.runs,
+               "episodes": self.episodes, "seed": self.seed, "chunk_episodes": self.chunk_episodes,
+               "agent": _plain(dataclasses.asdict(self.agent))}
+        if self.cells:
+            out["cells"] = list(self.cells)
+        if self.hp is not None:
+            out["hp"] = {k: list(v) for k, v in self.hp.items()}
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ExperimentConfig:
+        """The config of a config.yaml mapping (what `to_dict` wrote), coerced and checked."""
+        algo = algorithms.get_algo(data["algo"])
+        hints = typing.get_type_hints(algo.Config)
+        agent = algo.Config(**{k: coerce(f"agent.{k}", v, hints[k]) for k, v in (data.get("agent") or {}).items()})
+        hp = data.get("hp")
+        return cls(algo=data["algo"], env=data["env"], preset=data.get("preset", "default"), agent=agent,
+                   **{k: coerce(k, data[k], int) for k in EXPERIMENT_DEFAULTS if k in data},
+                   cells=tuple(data.get("cells") or ()),
+                   hp=None if hp is None else {k: tuple(float(x) for x in v) for k, v in hp.items()})
+
+    def replace(self, **changes: Any) -> ExperimentConfig:
+        """A copy with `changes` (checked again)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_agent(self, **values: Any) -> ExperimentConfig:
+        """A copy whose agent Config has `values` (checked by the Config)."""
+        return dataclasses.replace(self, agent=dataclasses.replace(self.agent, **values))
+
+    @property
+    def traced_fields(self) -> tuple[str, ...]:
+        """The agent's traced fields (data in the carry); the rest of the agent is static."""
+        return traced_fields(type(self.agent))
+
+
+def traced_fields(config_cls: type) -> tuple[str, ...]:
+    """The traced fields of an agent Config class (none for one whose fields carry no marks)."""
+    return tuple(f.name for f in dataclasses.fields(config_cls) if f.metadata.get("traced"))
+
+
+def compile_group(cfg: ExperimentConfig) -> CompileGroup:
+    """The static part of `cfg`: what its compiled program depends on (the one definition)."""
+    traced = set(traced_fields(type(cfg.agent)))
+    static = tuple((f.name, _hashable(getattr(cfg.agent, f.name))) for f in dataclasses.fields(cfg.agent)
+                   if f.name not in traced)
+    return CompileGroup(cfg.algo, cfg.env, static)
+
+
+def structure(agent: Any) -> Any:
+    """`agent` with every traced field at its Config default: the trainer of its compile group, whose
+    programs are the same for any traced values (they arrive in the carry)."""
+    defaults = type(agent)()
+    return dataclasses.replace(agent, **{k: getattr(defaults, k) for k in traced_fields(type(agent))})
+
+
+def _hashable(value: Any) -> Any:
+    return tuple(_hashable(v) for v in value) if isinstance(value, (list, tuple)) else value
+
+
+def _check_program_values(agent: Any) -> None:
+    """Refuse values the compiled program cannot hold: floats that overflow float32 (traced values are
+    float32 in the carry, static ones become float32 constants) and whole numbers beyond int32."""
+    for f in dataclasses.fields(agent):
+        value = getattr(agent, f.name)
+        for v in value if isinstance(value, tuple) else (value,):
+            if isinstance(v, float) and (not math.isfinite(v) or abs(v) > FLOAT32_MAX):
+                raise ValueError(f"{f.name}={v!r} does not fit in float32 (the compiled program computes in float32)")
+            if isinstance(v, int) and not isinstance(v, bool) and abs(v) > INT32_MAX:
+                raise ValueError(f"{f.name}={v!r} does not fit in int32 (the compiled program counts in int32)")
 
 
 def resolve_config(
@@ -36,18 +164,18 @@ def resolve_config(
     *,
     preset: str | None = None,
     config_file: str | Path | None = None,
-    overrides: list[tuple[str, str]] | tuple = (),
-) -> dict[str, Any]:
-    """The resolved experiment config of `algo` on `env` (see the module docstring)."""
+    overrides: list[tuple[str, Any]] | tuple = (),
+) -> ExperimentConfig:
+    """The experiment config of `algo` on `env`: preset < config file < overrides (module docstring)."""
     from gymlab.envs.specs import get_spec
 
-    module = backend.get_algo(algo)
+    module = algorithms.get_algo(algo)
     get_spec(env)
     file_values = load_yaml_config(config_file) if config_file is not None else {}
     file_values = _check_identity(file_values, algo, env, config_file)
     preset = preset if preset is not None else file_values.pop("preset", None)
     file_values.pop("preset", None)
-    preset_name, preset_values = backend.get_preset(algo, env, preset)
+    preset_name, preset_values = algorithms.get_preset(algo, env, preset)
 
     hints = typing.get_type_hints(module.Config)
     fields = [f.name for f in dataclasses.fields(module.Config)]
@@ -56,28 +184,13 @@ def resolve_config(
     layers = [("preset", preset_values), ("config file", file_values), ("--set", dict(overrides))]
     for _, layer in layers:
         for raw_key, value in _flatten_layer(layer):
-            key = _canonical_key(raw_key, fields)
+            key = canonical_key(raw_key, fields)
             if key in EXPERIMENT_DEFAULTS:
-                values[key] = _coerce(key, value, int)
+                values[key] = coerce(key, value, int)
             else:
                 name = key.removeprefix("agent.")
-                agent[name] = _coerce(key, value, hints[name])
-    for key, minimum in EXPERIMENT_MINIMA.items():
-        if values[key] < minimum:
-            raise ValueError(f"{key} must be >= {minimum}, got {values[key]}")
-    if values["seed"] > SEED_MAX:
-        raise ValueError(f"seed must be <= 2**63 - 1 = {SEED_MAX}, got {values['seed']}")
-    cfg = module.Config(**agent)
-    resolved = {"algo": algo, "env": env, "preset": preset_name, **values, "agent": _plain(dataclasses.asdict(cfg))}
-    return resolved
-
-
-def agent_config(exp_config: dict[str, Any]) -> Any:
-    """The algorithm's Config dataclass of a resolved experiment config."""
-    module = backend.get_algo(exp_config["algo"])
-    hints = typing.get_type_hints(module.Config)
-    values = {k: _coerce(f"agent.{k}", v, hints[k]) for k, v in exp_config["agent"].items()}
-    return module.Config(**values)
+                agent[name] = coerce(key, value, hints[name])
+    return ExperimentConfig(algo=algo, env=env, preset=preset_name, agent=module.Config(**agent), **values)
 
 
 def parse_set(items: list[str]) -> list[tuple[str, str]]:
@@ -89,29 +202,6 @@ def parse_set(items: list[str]) -> list[tuple[str, str]]:
             raise ValueError(f"--set expects key=value, got {item!r}")
         pairs.append((key.strip(), value.strip()))
     return pairs
-
-
-def load_yaml_config(path: str | Path) -> dict[str, Any]:
-    """The mapping in a YAML config file; ExperimentError if it is missing, malformed or not a mapping."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ExperimentError(f"config file not found: {path}") from None
-    except OSError as e:
-        raise ExperimentError(f"cannot read config file {path}: {e.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
-        raise ExperimentError(f"malformed YAML in {path}{where}: {problem}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ExperimentError(f"config file {path} must hold a mapping of keys to values")
-    return data
 
 
 def config_differences(saved: dict[str, Any], new: dict[str, Any]) -> list[str]:
@@ -142,7 +232,7 @@ def _flatten_layer(layer: dict[str, Any]) -> list[tuple[str, Any]]:
     return pairs
 
 
-def _canonical_key(key: str, fields: list[str]) -> str:
+def canonical_key(key: str, fields: list[str]) -> str:
     """`key` as an experiment key or agent.<field>; ExperimentError with the nearest match otherwise."""
     if key in EXPERIMENT_DEFAULTS:
         return key
@@ -157,7 +247,7 @@ def _canonical_key(key: str, fields: list[str]) -> str:
     raise ExperimentError(f"unknown config key {key!r}{hint}")
 
 
-def _coerce(key: str, value: Any, hint: Any) -> Any:
+def coerce(key: str, value: Any, hint: Any) -> Any:
     """`value` (from YAML or a command-line string) as type `hint`; ValueError naming `key` otherwise."""
     if isinstance(value, str) and hint is not str:
         value = _yaml_value(key, value)
@@ -166,7 +256,7 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
         if value is None or (isinstance(value, str) and value.lower() in ("none", "null", "~")):
             if type(None) in args:
                 return None
-        return _coerce(key, value, next(a for a in args if a is not type(None)))
+        return coerce(key, value, next(a for a in args if a is not type(None)))
     if origin is typing.Literal:
         if value not in args:
             raise ValueError(f"{key} must be one of {', '.join(map(repr, args))}, got {value!r}")
@@ -176,13 +266,13 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
         if not isinstance(items, (list, tuple)):
             items = [items]  # a single number for a one-element tuple
         elem = args[0] if args else str
-        return tuple(_coerce(key, v.strip() if isinstance(v, str) else v, elem) for v in items)
+        return tuple(coerce(key, v.strip() if isinstance(v, str) else v, elem) for v in items)
     if hint is bool:
-        return _to_bool(key, value)
+        return to_bool(key, value)
     if hint is int:
-        return _to_int(key, value)
+        return to_int(key, value)
     if hint is float:
-        return _to_float(key, value)
+        return to_float(key, value)
     if hint is str:
         if not isinstance(value, str):
             raise ValueError(f"{key} expects a string, got {value!r}")
@@ -194,7 +284,7 @@ def _yaml_value(key: str, text: str) -> Any:
     """A command-line value read as YAML (`[128, 128]` a list, `true` a bool), else the text itself.
 
     Texts YAML leaves as strings stay as typed, so "1e-3" (a string in YAML 1.1) is still parsed by
-    `_to_float`, and "128,128" by the tuple split."""
+    `to_float`, and "128,128" by the tuple split."""
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError:
@@ -202,7 +292,7 @@ def _yaml_value(key: str, text: str) -> Any:
     return text.strip() if isinstance(value, str) else value
 
 
-def _to_bool(key: str, value: Any) -> bool:
+def to_bool(key: str, value: Any) -> bool:
     """A YAML or command-line boolean."""
     if isinstance(value, bool):
         return value
@@ -214,7 +304,7 @@ def _to_bool(key: str, value: Any) -> bool:
     raise ValueError(f"{key} expects true or false, got {value!r}")
 
 
-def _to_float(key: str, value: Any) -> float:
+def to_float(key: str, value: Any) -> float:
     """A finite number; strings such as "1e-4" are parsed; inf and nan are refused."""
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
         raise ValueError(f"{key} expects a number, got {value!r}")
@@ -227,14 +317,14 @@ def _to_float(key: str, value: Any) -> float:
     return number
 
 
-def _to_int(key: str, value: Any) -> int:
+def to_int(key: str, value: Any) -> int:
     """A whole number; "1e5" and 100000.0 are accepted, 2.5 is not; long digit strings stay exact."""
     if isinstance(value, int) and not isinstance(value, bool):
         return value
     if isinstance(value, str) and value.strip().lstrip("+-").isdigit():
         return int(value)
     try:
-        number = _to_float(key, value)
+        number = to_float(key, value)
     except ValueError:
         raise ValueError(f"{key} expects a whole number, got {value!r}") from None
     if not number.is_integer():

@@ -73,9 +73,7 @@ def _gymnasium_spec(env_id: str) -> EnvSpec:
     name = env_id.removeprefix(GYMNASIUM_PREFIX)
     if name in SPECS:
         return dataclasses.replace(SPECS[name], id=env_id)
-    import gymnasium
-
-    import gymlab  # noqa: F401  (registers gymlab/<id> with Gymnasium)
+    import gymnasium  # gymlab/<id> are registered by the import hook gymlab's __init__ installed
 
     try:
         reg = gymnasium.spec(name)

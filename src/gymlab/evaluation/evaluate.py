@@ -15,7 +15,7 @@ import pandas as pd
 from gymlab.store import trees as _trees
 from gymlab.configs import algorithms as backend
 from gymlab.store import results
-from gymlab.configs.experiment import agent_config
+from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError
 
 
@@ -26,7 +26,8 @@ def load_policy(path: str | Path) -> tuple[Any, list[Any], dict]:
     res = results.load(path)
     config = res.config
     try:
-        trainer = backend.get_algo(config["algo"]).make_trainer(agent_config(config), config["env"])
+        typed = ExperimentConfig.from_dict(config)
+        trainer = backend.get_algo(typed.algo).make_trainer(typed.agent, typed.env)
     except (KeyError, TypeError) as e:
         raise ExperimentError(f"{path}/config.yaml is not a complete experiment config ({e})") from None
     template = jax.eval_shape(lambda k: trainer.policy_params(trainer.init(k)), jax.random.PRNGKey(0))

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 from typing import Any
 
+from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError
 
 RUNTIME_BYTES = 256 * 2**20  # Python, JAX and XLA themselves
@@ -18,26 +19,26 @@ RECORD_BYTES = 3 * 9 * 8  # one episode's row: 9 columns, at most 8 bytes each, 
 _OPTIMIZER_COPIES = {"sgd": 0, "adam": 2, "adamw": 2}  # + 1 with amsgrad
 
 
-def estimate(exp_config: dict[str, Any], obs_dim: int, num_actions: int, max_steps: int) -> dict[str, int]:
+def estimate(exp_config: ExperimentConfig, obs_dim: int, num_actions: int, max_steps: int) -> dict[str, int]:
     """Bytes by part ("replay memory", "parameters and optimizer state", "records", ...) and "total"."""
-    agent, runs = exp_config["agent"], exp_config["runs"]
-    hidden = tuple(agent.get("hidden", ()))
+    agent, runs, dqn = exp_config.agent, exp_config.runs, exp_config.algo == "dqn"
+    hidden = tuple(getattr(agent, "hidden", ()))
     net = _mlp_floats((obs_dim, *hidden, num_actions))
-    opt = _OPTIMIZER_COPIES.get(agent.get("optimizer", "adam"), 2) + bool(agent.get("amsgrad"))
-    if "memory_size" in agent:  # DQN: online and target nets, one optimizer, sampled mini-batches
+    opt = _OPTIMIZER_COPIES.get(getattr(agent, "optimizer", "adam"), 2) + bool(getattr(agent, "amsgrad", False))
+    if dqn:  # online and target nets, one optimizer, sampled mini-batches
         params = net * (2 + 1 + opt)
-        replay = agent["memory_size"] * (2 * obs_dim * 4 + 4 + 4 + 2)
-        activations = agent.get("batch_size", 1) * sum(hidden) * 4 * 4
-    else:  # REINFORCE: policy and value nets, each with its optimizer, one episode at a time
+        replay = agent.memory_size * (2 * obs_dim * 4 + 4 + 4 + 2)
+        activations = agent.batch_size * sum(hidden) * 4 * 4
+    else:  # REINFORCE (and any episodic algorithm): policy and value nets, one episode at a time
         params = (net + _mlp_floats((obs_dim, *hidden, 1))) * (1 + 1 + opt)
         replay = max_steps * (obs_dim * 4 + 12)
         activations = max_steps * sum(hidden) * 4 * 2 * 2
     per_run = 2 * (params * 4 + replay + activations)
     parts = {
-        "replay memory" if "memory_size" in agent else "episode buffers": 2 * replay * runs,
+        "replay memory" if dqn else "episode buffers": 2 * replay * runs,
         "parameters and optimizer state": 2 * params * 4 * runs,
         "activations": 2 * activations * runs,
-        "records": exp_config["episodes"] * runs * RECORD_BYTES,
+        "records": exp_config.episodes * runs * RECORD_BYTES,
         "runtime": RUNTIME_BYTES,
     }
     parts["total"] = per_run * runs + parts["records"] + RUNTIME_BYTES
@@ -59,9 +60,9 @@ def available_bytes() -> int | None:
         return None
 
 
-def check_fits(exp_config: dict[str, Any]) -> None:
+def check_fits(exp_config: ExperimentConfig) -> None:
     """ExperimentError naming the estimate and what is available when `exp_config` cannot fit in memory."""
-    obs_dim, num_actions, max_steps = _env_sizes(exp_config["env"])
+    obs_dim, num_actions, max_steps = _env_sizes(exp_config.env)
     parts = estimate(exp_config, obs_dim, num_actions, max_steps)
     have = available_bytes()
     if have is None or parts["total"] <= have:
@@ -70,7 +71,7 @@ def check_fits(exp_config: dict[str, Any]) -> None:
                     key=parts.get, reverse=True)
     detail = ", ".join(f"{k} {_gb(parts[k])}" for k in shares)
     raise ExperimentError(
-        f"this experiment needs about {_gb(parts['total'])} of memory ({detail}; {exp_config['runs']} runs) but "
+        f"this experiment needs about {_gb(parts['total'])} of memory ({detail}; {exp_config.runs} runs) but "
         f"{_gb(have)} is available; lower memory_size, hidden, batch_size, runs or episodes")
 
 

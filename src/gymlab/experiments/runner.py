@@ -20,18 +20,18 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.store import files as _io
-from gymlab.store import lock as _lock
-from gymlab.store import trees as _trees
-from gymlab.store import continuation
-from gymlab.store import records as records_mod
-from gymlab.backends import units
-from gymlab.configs import algorithms as backend_mod
+from gymlab.backends import local, units
+from gymlab.configs import algorithms
 from gymlab.configs import experiment as config_mod
-from gymlab.experiments import memory
+from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError, TrainingInterrupted, first_line
-from gymlab.store.metadata import CompileClock, experiment_metadata, now
+from gymlab.experiments import memory
 from gymlab.experiments.progress import Say, progress_bar
+from gymlab.store import continuation, lock
+from gymlab.store import files as _io
+from gymlab.store import records as records_mod
+from gymlab.store import trees as _trees
+from gymlab.store.metadata import CompileClock, experiment_metadata, now
 
 CHECKPOINT_DIR = "checkpoint"
 CHECKPOINT_FILE = "state.safetensors"
@@ -56,7 +56,7 @@ def folder_status(out: Path) -> str:
         return "missing"
     if not out.is_dir():
         return "foreign"
-    if not any(p.name != _lock.LOCK_NAME for p in out.iterdir()):
+    if not any(p.name != lock.LOCK_NAME for p in out.iterdir()):
         return "empty"
     if not (out / "config.yaml").is_file():
         return "foreign"
@@ -67,9 +67,8 @@ def folder_status(out: Path) -> str:
 
 
 def run_experiment(
-    exp_config: dict[str, Any], out_dir: str | Path, progress: bool = True, quiet: bool = False,
-    tensorboard: str | Path | None = None, backend: Any = None, *,
-    keys: Any = None, hp: dict[str, np.ndarray] | None = None, finish: Any = None,
+    exp_config: ExperimentConfig, out_dir: str | Path, progress: bool = True, quiet: bool = False,
+    tensorboard: str | Path | None = None, backend: Any = None, *, keys: Any = None, finish: Any = None,
 ) -> Path:
     """Train (or resume, continue, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
@@ -80,11 +79,12 @@ def run_experiment(
     Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
     With `tensorboard` (a folder), every run's scalars are written there after every chunk
     (experiments/tensorboard.py), also for a folder found complete. `backend` is where the runs train
-    (units.LocalBackend(), the default, or a ray_backend.RayBackend); the folder and its checkpoints are
-    the same for every backend, so one can resume another's. For sweeps (`sweep.py`, any backend):
-    `keys` replace the runs' keys, `hp` ({name: [runs] values}) the carries' numeric hyperparameters, and
-    `finish(out, exp_config, trainer, carries, state, boundary, wall, compile_s)` writes the final files
-    in place of `_finish`.
+    (local.LocalBackend(), the default, or a ray_backend.RayBackend); the folder and its checkpoints are
+    the same for every backend, so one can resume another's. The trainer is its compile group's
+    (`configs.experiment.structure`) and every run's traced values go into its carry (`run_hp`), so runs
+    of one compile group share their programs. For sweeps (`sweeps/run.py`, any backend): `keys` replace
+    the runs' keys and `finish(out, exp_config, trainer, carries, state, boundary, wall, compile_s)`
+    writes the final files in place of `finish_folder`.
     """
     out = Path(out_dir)
     memory.check_fits(exp_config)  # before the folder is touched
@@ -92,17 +92,17 @@ def run_experiment(
         raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
     tb = _tensorboard_module() if tensorboard is not None else None
     if tb is not None:
-        tb.check_folder(tensorboard, exp_config)
+        tb.check_folder(tensorboard, exp_config.to_dict())
     out.mkdir(parents=True, exist_ok=True)
-    with _lock.exclusive(out):
-        return _run_locked(exp_config, out, progress, quiet, (tb, tensorboard), backend, keys, hp, finish or _finish)
+    with lock.exclusive(out):
+        return _run_locked(exp_config, out, progress, quiet, (tb, tensorboard), backend, keys, finish or finish_folder)
 
 
-def _run_locked(exp_config, out, progress, quiet, tb_out, backend, keys, hp, finish) -> Path:
+def _run_locked(exp_config: ExperimentConfig, out, progress, quiet, tb_out, backend, keys, finish) -> Path:
     """`run_experiment` while this process holds the folder's lock."""
     tb, tensorboard = tb_out
     say = Say(quiet)
-    status = _prepare_folder(out, exp_config)
+    status = prepare_folder(out, exp_config.to_dict())
     if status == "complete":
         if tb is not None:
             tb.export_tensorboard(out, tensorboard)
@@ -110,10 +110,11 @@ def _run_locked(exp_config, out, progress, quiet, tb_out, backend, keys, hp, fin
         return out
     session_start, compile_start = time.perf_counter(), CompileClock.seconds()
     trainer = units.make_trainer(exp_config)
-    session = (backend or units.LocalBackend()).session(exp_config, trainer)
-    runs, episodes, chunk = exp_config["runs"], exp_config["episodes"], exp_config["chunk_episodes"]
-    carries = session.init(backend_mod.run_keys(exp_config["seed"], runs) if keys is None else keys)
-    if hp is not None:
+    session = (backend or local.LocalBackend()).session(exp_config, trainer)
+    runs, episodes, chunk = exp_config.runs, exp_config.episodes, exp_config.chunk_episodes
+    carries = session.init(algorithms.run_keys(exp_config.seed, runs) if keys is None else keys)
+    hp = units.run_hp(exp_config, trainer)
+    if hp:
         carries = _with_hp(carries, hp)
     if status == "continue":
         _start_continuation(out, exp_config)
@@ -128,11 +129,11 @@ def _run_locked(exp_config, out, progress, quiet, tb_out, backend, keys, hp, fin
         return (state.wall_time_s + time.perf_counter() - session_start,
                 state.compile_time_s + CompileClock.seconds() - compile_start)
 
-    log = tb.TensorBoardLog(tensorboard, exp_config) if tb is not None else None
+    log = tb.TensorBoardLog(tensorboard, exp_config.to_dict()) if tb is not None else None
     try:
         if log is not None and state.chunks:  # what an earlier session may not have written yet
             log.write(records_mod.concat_chunks(state.chunks), 0)
-        title = f"{exp_config['algo']} {exp_config['env']}, {runs} runs"
+        title = f"{exp_config.algo} {exp_config.env}, {runs} runs"
         with progress_bar(progress and not quiet, title, episodes, state.done) as advance:
             try:
                 carries, boundary = _run_chunks(out, session, carries, state, (episodes, chunk), log, elapsed, advance)
@@ -196,14 +197,15 @@ def _with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
     return dict(carries, hp={k: jax.device_put(np.asarray(v, np.float32), per_run.sharding) for k, v in hp.items()})
 
 
-def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
-    """Check `out` against `exp_config` (writing config.yaml into a new or partial folder whose budget
-    grows); its folder_status, or "continue" for a complete folder to continue to more episodes."""
+def prepare_folder(out: Path, new: dict[str, Any]) -> str:
+    """Check `out` against the config mapping `new` (what config.yaml is to hold; written into a new
+    folder, or a partial one whose budget grows); its folder_status, or "continue" for a complete
+    folder to continue to more episodes."""
     status = folder_status(out)
     if status in ("complete", "partial"):
         saved = config_mod.load_yaml_config(out / "config.yaml")
-        differ = config_mod.config_differences(saved, exp_config)
-        grows = continuation.check_extension(out, saved, exp_config, differ)
+        differ = config_mod.config_differences(saved, new)
+        grows = continuation.check_extension(out, saved, new, differ)
         if differ and not grows:
             shown = ", ".join(differ[:5]) + (f" and {len(differ) - 5} more" if len(differ) > 5 else "")
             raise ExperimentError(
@@ -214,20 +216,20 @@ def _prepare_folder(out: Path, exp_config: dict[str, Any]) -> str:
         if grows and status == "complete":
             return "continue"
         if grows:  # a partial folder: its checkpoint is at a chunk boundary, the new budget follows on
-            _io.write_yaml(out / "config.yaml", exp_config)
+            _io.write_yaml(out / "config.yaml", new)
         return status
-    _io.write_yaml(out / "config.yaml", exp_config)
+    _io.write_yaml(out / "config.yaml", new)
     return "new"
 
 
-def _start_continuation(out: Path, exp_config: dict[str, Any]) -> None:
+def _start_continuation(out: Path, exp_config: ExperimentConfig) -> None:
     """Make the checkpoint a complete folder continues from, then mark the folder partial (continuation.py)."""
-    carries, recs, done, meta = continuation.load(out, exp_config["runs"])
+    carries, recs, done, meta = continuation.load(out, exp_config.runs)
     state = _Progress(chunks=[recs], done=done, wall_time_s=float(meta.get("wall_time_s") or 0.0),
                       compile_time_s=float(meta.get("compile_time_s") or 0.0),
                       sessions=int(meta.get("sessions") or 0), started_at=str(meta.get("started_at", "")))
     _save_checkpoint(out, carries, state, state.wall_time_s, state.compile_time_s)
-    continuation.mark_running(out, exp_config, meta, done)
+    continuation.mark_running(out, exp_config.to_dict(), meta, done)
 
 
 def _host_copy(carries: Any) -> dict[str, np.ndarray]:
@@ -281,8 +283,8 @@ def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
     return carries, state
 
 
-def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Progress,
-            boundary: tuple[dict[str, np.ndarray], int] | None, wall: float, compile_s: float) -> None:
+def finish_folder(out: Path, exp_config: ExperimentConfig, trainer: Any, carries: Any, state: _Progress,
+                  boundary: tuple[dict[str, np.ndarray], int] | None, wall: float, compile_s: float) -> None:
     """Write the final files (the continuation state at the last chunk boundary, metadata last, marking
     the folder complete) and drop the checkpoint."""
     from gymlab.store import results
@@ -291,13 +293,13 @@ def _finish(out: Path, exp_config: dict, trainer: Any, carries: Any, state: _Pro
     host = _device_get(carries)
     params_dir = out / "params"
     params_dir.mkdir(exist_ok=True)
-    for run in range(exp_config["runs"]):
+    for run in range(exp_config.runs):
         one = {k: v for k, v in _trees.flatten(_device_get(trainer.policy_params(_take(host, run)))).items()}
         _io.write_arrays(results.params_path(out, run), one, metadata={"run": str(run)})
     recs = records_mod.concat_chunks(state.chunks)
     records_mod.write_parquet(out / "records.parquet", recs)
-    meta = experiment_metadata(exp_config, "complete", state, wall, compile_s)
-    summary.write_summary(out, exp_config, recs, meta["wall_time_s"])
+    meta = experiment_metadata(exp_config.to_dict(), "complete", state, wall, compile_s)
+    summary.write_summary(out, exp_config.to_dict(), recs, meta["wall_time_s"])
     continuation.save(out, *(boundary or (_trees.flatten(host), state.done)))
     _io.write_json(out / "metadata.json", meta)
     shutil.rmtree(out / CHECKPOINT_DIR, ignore_errors=True)
@@ -310,10 +312,10 @@ def _take(tree: Any, run: int) -> Any:
     return jax.tree.map(lambda x: x[run], tree)
 
 
-def _write_metadata(out: Path, exp_config: dict, status: str, state: _Progress, wall: float,
+def _write_metadata(out: Path, exp_config: ExperimentConfig, status: str, state: _Progress, wall: float,
                     compile_s: float) -> None:
     """Write metadata.json with `status` ("running" or "interrupted")."""
-    _io.write_json(out / "metadata.json", experiment_metadata(exp_config, status, state, wall, compile_s))
+    _io.write_json(out / "metadata.json", experiment_metadata(exp_config.to_dict(), status, state, wall, compile_s))
 
 
 def _read_json(path: Path) -> dict:

@@ -18,9 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from gymlab.configs.experiment import ExperimentConfig
+from gymlab.errors import ExperimentError
 from gymlab.store import files as _io
 from gymlab.store import records as records_mod
-from gymlab.errors import ExperimentError
 from gymlab.store.metadata import machine, now, versions
 
 FRAMEWORK = "pytorch"
@@ -37,9 +38,9 @@ def run_file(out: Path, run: int) -> Path:
     return Path(out) / RUNS_DIR / f"run_{run:03d}.safetensors"
 
 
-def run_reference(exp_config: dict[str, Any], out: str | Path, workers: int = 2, quiet: bool = True) -> Path:
-    """Train the missing reference runs of `exp_config` (a config with `reference: pytorch`) in `workers`
-    processes, then write the folder's final files; the folder's path."""
+def run_reference(exp_config: ExperimentConfig, out: str | Path, workers: int = 2, quiet: bool = True) -> Path:
+    """Train the missing reference runs of `exp_config` (its env gymnasium:<id>) in `workers` processes,
+    then write the folder's final files (config.yaml with `reference: pytorch`); the folder's path."""
     from gymlab.experiments import runner
     from gymlab.store import lock as _lock
     from gymlab.errors import ExperimentError
@@ -53,13 +54,13 @@ def run_reference(exp_config: dict[str, Any], out: str | Path, workers: int = 2,
         return _run_reference_locked(exp_config, out, workers, quiet)
 
 
-def _run_reference_locked(exp_config: dict[str, Any], out: Path, workers: int, quiet: bool) -> Path:
+def _run_reference_locked(exp_config: ExperimentConfig, out: Path, workers: int, quiet: bool) -> Path:
     from gymlab.experiments import runner
 
-    if runner._prepare_folder(out, exp_config) == "complete":
+    if runner.prepare_folder(out, exp_config.to_dict() | {"reference": FRAMEWORK}) == "complete":
         return out
     (out / RUNS_DIR).mkdir(exist_ok=True)
-    todo = [r for r in range(exp_config["runs"]) if not run_file(out, r).is_file()]
+    todo = [r for r in range(exp_config.runs) if not run_file(out, r).is_file()]
     if todo:
         ctx = multiprocessing.get_context("spawn")
         with ctx.Pool(min(workers, len(todo)), initializer=_one_thread) as pool:
@@ -70,14 +71,11 @@ def _run_reference_locked(exp_config: dict[str, Any], out: Path, workers: int, q
     return out
 
 
-def check_reference(exp_config: dict[str, Any]) -> None:
+def check_reference(exp_config: ExperimentConfig) -> None:
     """GymlabError without torch, ValueError for a config the reference cannot train; else nothing."""
     from gymlab import reference
-    from gymlab.configs import experiment as config_mod
 
-    if exp_config.get("reference") != FRAMEWORK:
-        raise ValueError(f"not a reference config (reference: {exp_config.get('reference')!r})")
-    reference.check_config(exp_config["algo"], config_mod.agent_config(exp_config))
+    reference.check_config(exp_config.algo, exp_config.agent)
 
 
 def _one_thread() -> None:
@@ -86,17 +84,16 @@ def _one_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _train_one(job: tuple[dict, str, int]) -> int:
+def _train_one(job: tuple[ExperimentConfig, str, int]) -> int:
     """Worker: train one reference run and save it atomically; its index."""
     from gymlab import reference
     from gymlab.store import trees as _trees
-    from gymlab.configs import experiment as config_mod
 
     exp_config, out, run = job
     start = time.perf_counter()
     records, params = reference.train_run(
-        exp_config["algo"], config_mod.agent_config(exp_config), exp_config["env"].removeprefix("gymnasium:"),
-        exp_config["episodes"], run_seed(exp_config["seed"], run),
+        exp_config.algo, exp_config.agent, exp_config.env.removeprefix("gymnasium:"),
+        exp_config.episodes, run_seed(exp_config.seed, run),
     )
     seconds = time.perf_counter() - start
     arrays = {f"records/{k}": v for k, v in records.items()}
@@ -105,12 +102,12 @@ def _train_one(job: tuple[dict, str, int]) -> int:
     return run
 
 
-def _finish(out: Path, exp_config: dict, workers: int) -> None:
+def _finish(out: Path, exp_config: ExperimentConfig, workers: int) -> None:
     """records.parquet, params/, summary.json, metadata.json (last) from the saved runs."""
     from gymlab.store import results
     from gymlab.stats import summary
 
-    runs, chunks, seconds = exp_config["runs"], [], []
+    runs, chunks, seconds = exp_config.runs, [], []
     (out / "params").mkdir(exist_ok=True)
     for run in range(runs):
         try:
@@ -126,8 +123,8 @@ def _finish(out: Path, exp_config: dict, workers: int) -> None:
     import torch
 
     meta = {
-        "status": "complete", "episodes_done": exp_config["episodes"], "episodes": exp_config["episodes"],
-        "runs": runs, "seed": exp_config["seed"], "versions": versions() | {"torch": torch.__version__},
+        "status": "complete", "episodes_done": exp_config.episodes, "episodes": exp_config.episodes,
+        "runs": runs, "seed": exp_config.seed, "versions": versions() | {"torch": torch.__version__},
         "machine": machine(),
         # the runs' seconds as `workers` parallel processes take them (each run is timed on its own, so
         # runs reused from an earlier session count once)
@@ -135,5 +132,5 @@ def _finish(out: Path, exp_config: dict, workers: int) -> None:
         "reference": {"framework": FRAMEWORK, "workers": workers, "run_seconds": [round(s, 3) for s in seconds]},
         "updated_at": now(),
     }
-    summary.write_summary(out, exp_config, stacked, meta["wall_time_s"])
+    summary.write_summary(out, exp_config.to_dict(), stacked, meta["wall_time_s"])
     _io.write_json(out / "metadata.json", meta)

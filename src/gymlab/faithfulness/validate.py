@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from gymlab.configs.experiment import ExperimentConfig
 from gymlab.envs.specs import GYMNASIUM_PREFIX
 
 ALPHA = 0.05
@@ -58,27 +59,28 @@ def validate(
     report["command"] = (f"gymlab validate {algo} --env {env_id} --preset {preset} --runs {runs} "
                          f"--episodes {episodes} --seed {seed} --out {out}")
     if reference is not None:
-        report["command"] += f" --reference {reference} --reference-runs {other['runs']}"
+        report["command"] += f" --reference {reference} --reference-runs {other.runs}"
     _io.write_json(out / "validation.json", report)
     return report
 
 
 def side_configs(algo: str, env_id: str, preset: str, runs: int, episodes: int, seed: int, chunk_episodes: int,
-                 reference: str | None = None, reference_runs: int | None = None) -> tuple[dict, dict]:
-    """The resolved configs of the compiled side and of the other side (gymnasium:ENV, or the reference's
-    with `reference: pytorch` and its own run count): the same agent values, field for field."""
+                 reference: str | None = None, reference_runs: int | None = None
+                 ) -> tuple[ExperimentConfig, ExperimentConfig]:
+    """The resolved configs of the compiled side and of the other side (gymnasium:ENV; for the reference,
+    with its own run count): the same agent values, field for field."""
     from gymlab.configs.experiment import resolve_config
 
     overrides = [("runs", runs), ("episodes", episodes), ("seed", seed), ("chunk_episodes", chunk_episodes)]
     compiled = resolve_config(algo, env_id, preset=preset, overrides=[(k, str(v)) for k, v in overrides])
-    other = dict(compiled, env=GYMNASIUM_PREFIX + env_id)
+    other = compiled.replace(env=GYMNASIUM_PREFIX + env_id)
     if reference is not None:
         if reference != "pytorch":
             raise ValueError(f"unknown reference {reference!r}; known: pytorch")
         count = runs if reference_runs is None else reference_runs
         if count < 2:
             raise ValueError(f"reference runs must be >= 2, got {count}")
-        other |= {"runs": count, "reference": reference}
+        other = other.replace(runs=count)
     return compiled, other
 
 

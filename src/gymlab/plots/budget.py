@@ -16,11 +16,11 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from gymlab.envs.specs import get_spec
 from gymlab.errors import GymlabError
+from gymlab.plots.common import save_figure
 from gymlab.stats import core as stats
-from gymlab.plots.figures import save_figure
-from gymlab.store.folders import Experiment, display_name
+from gymlab.store.labels import display_name
+from gymlab.store.results import Results
 
 BUDGET_POINTS = 40
 
@@ -31,7 +31,7 @@ def budget_grid(episodes: int, points: int = BUDGET_POINTS, window: int = stats.
     return np.unique(np.linspace(first, episodes, points).round().astype(int))
 
 
-def budget_curve(exp: Experiment, budgets: np.ndarray | None = None, window: int = stats.WINDOW) -> pd.DataFrame:
+def budget_curve(exp: Results, budgets: np.ndarray | None = None, window: int = stats.WINDOW) -> pd.DataFrame:
     """Columns budget, mean, ci_low, ci_high, n: converged length at each budget over the finite runs
     (budgets default to `budget_grid` up to the fewest episodes any run has)."""
     records, _ = stats.split_finite(exp.records)
@@ -40,7 +40,7 @@ def budget_curve(exp: Experiment, budgets: np.ndarray | None = None, window: int
     if budgets is None:
         budgets = budget_grid(int(records.groupby("run").size().min()), window=window)
     at = stats.converged_at_budgets(records, budgets, window)
-    cis = [stats.bootstrap_ci(at[:, j]) for j in range(at.shape[1])]
+    cis = [stats.bootstrap_ci(at[:, j], normal="scipy") for j in range(at.shape[1])]
     return pd.DataFrame({"budget": budgets, "mean": at.mean(axis=0), "ci_low": [c[0] for c in cis],
                          "ci_high": [c[1] for c in cis], "n": at.shape[0]})
 
@@ -53,7 +53,7 @@ def budget_reached(curve: pd.DataFrame, study_mean: float, higher_is_better: boo
     return {"first_in_ci": first(inside), "first_mean_reaches": first(good)}
 
 
-def budget_figure(series: Sequence[tuple[str, Experiment]], study_mean: float | None = None,
+def budget_figure(series: Sequence[tuple[str, Results]], study_mean: float | None = None,
                   study_label: str = "study", curves: Sequence[pd.DataFrame] | None = None) -> Figure:
     """Converged length against the episode budget, one line (mean, 95% CI band) per (label, experiment)
     of one (algo, env); the study's number as a horizontal line, where a line's CI first holds it as ▼."""
@@ -61,7 +61,7 @@ def budget_figure(series: Sequence[tuple[str, Experiment]], study_mean: float | 
     if len(keys) != 1:
         raise GymlabError(f"a budget figure shows one (algo, env), got {sorted(keys)}")
     exp = series[0][1]
-    spec = get_spec(exp.env)
+    spec = exp.env_spec
     curves = [budget_curve(e) for _, e in series] if curves is None else curves
     fig = Figure(figsize=(7.6, 4.4), layout="constrained")
     ax = fig.subplots()
@@ -94,7 +94,7 @@ def budget_figure(series: Sequence[tuple[str, Experiment]], study_mean: float | 
     return fig
 
 
-def draw_budget(series: Sequence[tuple[str, Experiment]], stem: Path, study_mean: float | None = None,
+def draw_budget(series: Sequence[tuple[str, Results]], stem: Path, study_mean: float | None = None,
                 study_label: str = "study") -> tuple[list[Path], list[pd.DataFrame]]:
     """`budget_figure` saved as stem.png and stem.pdf; the paths and the curves drawn (one per series)."""
     curves = [budget_curve(e) for _, e in series]

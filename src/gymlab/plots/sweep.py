@@ -1,11 +1,12 @@
 """Figures of a sweep folder (PNG and PDF): sensitivity per swept key, a heatmap of a two-key grid, the
 learning curves of the top cells. Read from sweep.yaml, sweep.parquet, ranking.json and cells/ only.
 
-Sensitivity: converged length (IQM over a cell's finite runs, bootstrap 95% CI band) against the key's
-value, on a log axis where the key is a rate (its name holds "lr", or its positive values span more than
-a decade); each run is a faint point (non-finite runs, excluded from every score, as crosses); the chosen
-value (confirmed best, else best-ranked) and the preset's value are marked. In a grid over several keys,
-one line per combination of the other keys' values.
+Sensitivity: converged length (IQM over a cell's runs, bootstrap 95% CI band: ranking.json's numbers,
+`stats.sweep_scores.read_ranking`) against the key's value, on a log axis where the key is a rate (its name
+holds "lr", or its positive values span more than a decade); each run is a faint point (runs that went
+non-finite as crosses: the sweep scores the lengths they played); the chosen value (confirmed best, else
+best-ranked) and the preset's value are marked. In a grid over several keys, one line per combination of
+the other keys' values.
 """
 
 from __future__ import annotations
@@ -22,10 +23,12 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import NullFormatter
 
-from gymlab.plots.figures import _slug, curves_figure, save_figure
-from gymlab.store.folders import display_name, load_experiment
+from gymlab.plots.common import save_figure, slug
+from gymlab.plots.curves import curves_figure
+from gymlab.stats.sweep_scores import Ranking, read_ranking
+from gymlab.store import results
+from gymlab.store.labels import display_name
 from gymlab.store.sweep_folder import Sweep, as_number, load_sweep
-from gymlab.stats.sweep_read import Scored, score_sweep
 
 TOP_CELLS = 4
 CHOSEN, PRESET = "#d62728", "0.35"
@@ -73,13 +76,13 @@ def _runs(ax, sweep: Sweep, cells: list[str], xs: np.ndarray, log: bool, step: f
                        alpha=0.35 if finite else 0.7, lw=0 if finite else 0.8, zorder=2)
 
 
-def _marks(ax, sweep: Sweep, key: str, scored: Scored, positions: dict[str, float], log: bool,
+def _marks(ax, sweep: Sweep, key: str, ranking: Ranking, positions: dict[str, float], log: bool,
            numeric: bool) -> list[Line2D]:
     """Vertical lines at the chosen and the preset's value, the solved line; their legend handles."""
-    spec, cells, chosen = sweep.env_spec, sweep.cells, scored.chosen
+    spec, cells, chosen = sweep.env_spec, sweep.cells, ranking.chosen
     ax.axvline(positions[value_label(cells[chosen][key])], color=CHOSEN, lw=1, alpha=0.6)
     handles = [Line2D([], [], color=CHOSEN, marker="*", ms=11, mec="k", mew=0.6, lw=1,
-                      label=f"chosen ({scored.how_chosen}): {key}={value_label(cells[chosen][key])}")]
+                      label=f"chosen ({ranking.how_chosen}): {key}={value_label(cells[chosen][key])}")]
     preset = sweep.preset_value(key)
     x_preset = None if preset is None else positions.get(value_label(preset), as_number(preset) if numeric else None)
     if x_preset is not None and not (log and x_preset <= 0):
@@ -91,14 +94,14 @@ def _marks(ax, sweep: Sweep, key: str, scored: Scored, positions: dict[str, floa
     handles.append(Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
     handles.append(Line2D([], [], color="0.4", marker="o", ls="none", alpha=0.5, ms=3, label="one run"))
     if (~sweep.phase_rows("search")["finite"]).any():
-        handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4, label="non-finite run (excluded)"))
+        handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4, label="non-finite run (scored as played)"))
     return handles
 
 
-def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> Figure:
+def sensitivity_figure(sweep: Sweep, key: str, ranking: Ranking | None = None) -> Figure:
     """Converged length against one swept key: IQM with CI band per line, runs as points, marks."""
-    scored = score_sweep(sweep) if scored is None else scored
-    scores, chosen = scored.scores, scored.chosen
+    ranking = read_ranking(sweep) if ranking is None else ranking
+    scores, chosen = ranking.scores, ranking.chosen
     cells = sweep.cells
     positions, log, numeric = _axis(key, [v[key] for v in cells.values()])
     others = [k for k in sweep.axes if k != key]
@@ -128,7 +131,7 @@ def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> 
             j = names.index(chosen)
             ax.plot(xs[j], s["iqm"].iloc[j], marker="*", ms=15, color=CHOSEN, mec="k", mew=0.6, ls="none", zorder=4)
     spec = sweep.env_spec
-    handles = _marks(ax, sweep, key, scored, positions, log, numeric)
+    handles = _marks(ax, sweep, key, ranking, positions, log, numeric)
     if log:
         ax.set_xscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())
@@ -138,7 +141,8 @@ def sensitivity_figure(sweep: Sweep, key: str, scored: Scored | None = None) -> 
     ax.set(xlabel=sweep.axis_label(key) + (" (log scale)" if log else ""), ylabel="converged episode length (steps)",
            ylim=(0, spec.max_episode_steps * 1.05))
     ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: sensitivity to {sweep.axis_label(key)}\n"
-                 f"IQM over a cell's finite runs ({runs} runs per cell) of the last-100-episode mean, bootstrap 95% CI", fontsize=9)
+                 f"IQM over a cell's runs ({runs} per cell) of the last-100-episode mean, bootstrap 95% CI "
+                 f"(from {ranking.source})", fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, fontsize=7, loc="upper left",
               bbox_to_anchor=(1.01, 1.0), frameon=False)
@@ -153,12 +157,12 @@ def _grid_axis(sweep: Sweep, key: str) -> list[str]:
     return list(dict.fromkeys(value_label(v) for v in values))
 
 
-def heatmap_figure(sweep: Sweep, scored: Scored | None = None) -> Figure:
+def heatmap_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
     """IQM of converged length per cell of a two-key grid, annotated (IQM and CI), chosen/preset outlined."""
     if len(sweep.axes) != 2:
         raise ValueError(f"a heatmap needs a grid over two keys, not {len(sweep.axes)}")
-    scored = score_sweep(sweep) if scored is None else scored
-    scores, chosen = scored.scores, scored.chosen
+    ranking = read_ranking(sweep) if ranking is None else ranking
+    scores, chosen = ranking.scores, ranking.chosen
     key_y, key_x = sweep.axes
     ys, xs = _grid_axis(sweep, key_y), _grid_axis(sweep, key_x)
     where = {name: (ys.index(value_label(v[key_y])), xs.index(value_label(v[key_x]))) for name, v in sweep.cells.items()}
@@ -173,13 +177,13 @@ def heatmap_figure(sweep: Sweep, scored: Scored | None = None) -> Figure:
                       vmin=np.nanmin(iqm) if np.isfinite(iqm).any() else 0, vmax=np.nanmax(iqm) if np.isfinite(iqm).any() else 1)
     for name, (i, j) in where.items():
         s = scores.loc[name]
-        text = "no finite run" if np.isnan(s["iqm"]) else f"{s['iqm']:.1f}\n[{s['iqm_low']:.0f}, {s['iqm_high']:.0f}]"
+        text = "no score" if np.isnan(s["iqm"]) else f"{s['iqm']:.1f}\n[{s['iqm_low']:.0f}, {s['iqm_high']:.0f}]"
         shade = image.norm(s["iqm"]) if np.isfinite(s["iqm"]) else 0.0
         dark = shade < 0.6 if spec.length_goal == "max" else shade > 0.4
         ax.text(j, i, text, ha="center", va="center", fontsize=7.5, color="w" if dark else "k")
     i, j = where[chosen]
     ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec=CHOSEN, lw=2.2, clip_on=False, zorder=3))
-    handles = [Patch(fill=False, ec=CHOSEN, lw=2.2, label=f"chosen ({scored.how_chosen})")]
+    handles = [Patch(fill=False, ec=CHOSEN, lw=2.2, label=f"chosen ({ranking.how_chosen})")]
     py, px = (value_label(sweep.preset_value(k)) for k in (key_y, key_x))
     if py in ys and px in xs:
         ax.add_patch(Rectangle((xs.index(px) - 0.45, ys.index(py) - 0.45), 0.9, 0.9, fill=False, ec="w",
@@ -200,15 +204,15 @@ def top_cells(sweep: Sweep, scores: pd.DataFrame, chosen: str, top: int = TOP_CE
     return ranked + ([chosen] if chosen not in ranked else [])
 
 
-def top_curves_figure(sweep: Sweep, scored: Scored | None = None, top: int = TOP_CELLS, band: str = "std") -> Figure:
+def top_curves_figure(sweep: Sweep, ranking: Ranking | None = None, top: int = TOP_CELLS, band: str = "std") -> Figure:
     """Learning curves (mean length per episode over runs, band) of the top cells, from cells/<name>/."""
-    scored = score_sweep(sweep) if scored is None else scored
-    scores, chosen = scored.scores, scored.chosen
+    ranking = read_ranking(sweep) if ranking is None else ranking
+    scores, chosen = ranking.scores, ranking.chosen
     series = []
     for cell in top_cells(sweep, scores, chosen, top):
         mark = " (chosen)" if cell == chosen else ""
         label = f"#{scores.loc[cell, 'rank']} {cell}{mark}: IQM {scores.loc[cell, 'iqm']:.1f}"
-        series.append((label, load_experiment(sweep.cell_dir(cell))))
+        series.append((label, results.load(sweep.cell_dir(cell))))
     return curves_figure(series, band, f"{display_name(sweep.algo)} on {sweep.env}: top {len(series)} cells of the sweep")
 
 
@@ -219,15 +223,15 @@ def plot_sweep(path: str | PathLike, out_dir: str | PathLike, band: str = "std",
 
 
 def draw_sweep(sweep: Sweep, out_dir: str | PathLike, band: str = "std", top: int = TOP_CELLS,
-               scored: Scored | None = None) -> list[tuple[str, list[Path]]]:
-    """`plot_sweep` of a loaded sweep (scored once if `scored` is not given)."""
-    scored = score_sweep(sweep) if scored is None else scored
-    out, stem = Path(out_dir), _slug(f"sweep_{sweep.path.name}")
-    figures = [(f"Sensitivity to {key}", sensitivity_figure(sweep, key, scored), f"{stem}_sensitivity_{_slug(key)}")
+               ranking: Ranking | None = None) -> list[tuple[str, list[Path]]]:
+    """`plot_sweep` of a loaded sweep (ranking.json read once if `ranking` is not given)."""
+    ranking = read_ranking(sweep) if ranking is None else ranking
+    out, stem = Path(out_dir), slug(f"sweep_{sweep.path.name}")
+    figures = [(f"Sensitivity to {key}", sensitivity_figure(sweep, key, ranking), f"{stem}_sensitivity_{slug(key)}")
                for key in sweep.axes]
     if len(sweep.axes) == 2 and sweep.spec.get("mode", "grid") == "grid":
-        figures.append((f"IQM over the {' x '.join(sweep.axes)} grid", heatmap_figure(sweep, scored),
+        figures.append((f"IQM over the {' x '.join(sweep.axes)} grid", heatmap_figure(sweep, ranking),
                         f"{stem}_heatmap"))
-    figures.append(("Learning curves of the top cells", top_curves_figure(sweep, scored, top, band),
+    figures.append(("Learning curves of the top cells", top_curves_figure(sweep, ranking, top, band),
                     f"{stem}_curves_top"))
     return [(title, save_figure(fig, out / name)) for title, fig, name in figures]

@@ -7,11 +7,11 @@ from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 
-from gymlab.stats import core as stats
 from gymlab.plots.budget import budget_reached, draw_budget
-from gymlab.store.folders import load_experiment
 from gymlab.report.render import Block, Heading, Image, Para
 from gymlab.report.study import study_result
+from gymlab.stats import core as stats
+from gymlab.store import results
 
 
 def _reached(name: str, reached: dict, episodes: int) -> str:
@@ -24,7 +24,7 @@ def _reached(name: str, reached: dict, episodes: int) -> str:
 def budget_section(dirs: Sequence[str | PathLike], fig_dir: Path) -> tuple[list[Block], list[dict]]:
     """Per (algo, env) among the results folders `dirs`: the budget figure and a sentence per folder on
     the first budget at which the study's number lies inside gymlab's CI and the mean reaches it."""
-    exps = [load_experiment(d) for d in dirs]
+    exps = [results.load(d) for d in dirs]
     blocks: list[Block] = [Heading(2, "Budget sensitivity"), Para(
         "Converged length had every run stopped after B episodes (mean of its last "
         f"{stats.WINDOW} episodes up to B), mean over finite runs with a bootstrap 95% CI, against B.")]
@@ -39,7 +39,7 @@ def budget_section(dirs: Sequence[str | PathLike], fig_dir: Path) -> tuple[list[
         text = f"{group[0].name}: the study reports no number." if ref is None else f"{group[0].name}, study {ref.converged_mean}: "
         items = []
         for e, curve in zip(group, curves):
-            reached = (budget_reached(curve, ref.converged_mean, stats.higher_is_better(stats.get_spec(env)))
+            reached = (budget_reached(curve, ref.converged_mean, stats.higher_is_better(e.env_spec))
                        if ref else {"first_in_ci": None, "first_mean_reaches": None})
             items.append(_reached(e.path.name, reached, int(curve["budget"].iloc[-1])))
             out.append({"algo": algo, "env": env, "folder": str(e.path), **reached,

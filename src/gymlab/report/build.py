@@ -14,17 +14,19 @@ from os import PathLike
 from pathlib import Path
 
 from gymlab.errors import GymlabError
-from gymlab.stats import core as stats
-from gymlab.plots.figures import draw_curves, plot_experiments
-from gymlab.store.folders import (Experiment, config_differences, difference_labels, display_name, load_experiment,
-                                  load_experiments)
-from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown, number as _f
-from gymlab.store.sweep_folder import is_sweep, load_sweep
+from gymlab.plots.curves import draw_curves
+from gymlab.plots.figures import plot_experiments
 from gymlab.report.budget import budget_section
 from gymlab.report.faithfulness import faithfulness_section
+from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown, number as _f
 from gymlab.report.searches import reasons_section
 from gymlab.report.study import CONCLUSION, SOURCE, study_result
 from gymlab.report.sweep import sweep_section
+from gymlab.stats import core as stats
+from gymlab.store import results
+from gymlab.store.labels import config_differences, difference_labels, display_name
+from gymlab.store.results import Results
+from gymlab.store.sweep_folder import is_sweep, load_sweep
 
 ALPHA = 0.05
 AblationItem = str | PathLike | tuple[str, str | PathLike]
@@ -35,7 +37,7 @@ def _title(algo: str, env: str) -> str:
     return f"{display_name(algo)} on {env}"
 
 
-def _name(exp: Experiment) -> str:
+def _name(exp: Results) -> str:
     """The title of an experiment's algorithm and environment."""
     return exp.name
 
@@ -62,7 +64,7 @@ def _solve_cell(solve: dict) -> str:
     return f"{fmt(solve['median'])} [{fmt(solve['q25'])}, {fmt(solve['q75'])}]"
 
 
-def _experiment_rows(exps: Sequence[Experiment], summaries: Sequence[dict]) -> list[list[str]]:
+def _experiment_rows(exps: Sequence[Results], summaries: Sequence[dict]) -> list[list[str]]:
     """One row of the main table per experiment."""
     rows = []
     for exp, s in zip(exps, summaries):
@@ -78,7 +80,7 @@ def _experiment_rows(exps: Sequence[Experiment], summaries: Sequence[dict]) -> l
     return rows
 
 
-def experiments_section(exps: Sequence[Experiment], summaries: Sequence[dict]) -> list[Block]:
+def experiments_section(exps: Sequence[Results], summaries: Sequence[dict]) -> list[Block]:
     """The table of converged means beside the study's, and one sentence per experiment."""
     blocks: list[Block] = [
         Heading(2, "Converged episode length: gymlab beside the study"),
@@ -102,7 +104,7 @@ def experiments_section(exps: Sequence[Experiment], summaries: Sequence[dict]) -
     return blocks
 
 
-def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[dict]]:
+def conclusion_section(exps: Sequence[Results]) -> tuple[list[Block], list[dict]]:
     """Per env with both algorithms: does DQN solve in fewer episodes than REINFORCE? (one-sided MWU)."""
     blocks: list[Block] = [Heading(2, "The study's conclusion"), Para(f"Claim: {CONCLUSION}."),
                            Para("Test: one-sided Mann–Whitney U that DQN's episodes to solve are smaller than "
@@ -113,7 +115,7 @@ def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[di
                                 "episodes than a REINFORCE run. P(better length): the same for converged length "
                                 "in the environment's direction. With several folders of one algorithm on "
                                 "an env, the first given is tested.")]
-    rows, results = [], []
+    rows, tested = [], []
     for env in dict.fromkeys(e.env for e in exps):
         dqn = next((e for e in exps if e.env == env and e.algo == "dqn"), None)
         rf = next((e for e in exps if e.env == env and e.algo == "reinforce"), None)
@@ -122,7 +124,7 @@ def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[di
         c = stats.compare(dqn, rf)
         t = c["episodes_to_solve"]
         verdict = "supported" if t["p_less"] is not None and t["p_less"] < ALPHA else "not supported"
-        results.append({"env": env, "dqn": str(dqn.path), "reinforce": str(rf.path), **c, "verdict": verdict})
+        tested.append({"env": env, "dqn": str(dqn.path), "reinforce": str(rf.path), **c, "verdict": verdict})
         rows.append([env, dqn.path.name, rf.path.name, str(c["horizon"]), _f(t["u"], 1), _f(t["p_less"], 4),
                      _f(t["prob_fewer"]), _f(c["prob_improvement_converged"]), verdict])
     if rows:
@@ -130,21 +132,21 @@ def conclusion_section(exps: Sequence[Experiment]) -> tuple[list[Block], list[di
                              "P(better length)", "DQN solves in fewer episodes"], rows))
     else:
         blocks.append(Para("Not tested: no environment has both a DQN and a REINFORCE folder among the inputs."))
-    return blocks, results
+    return blocks, tested
 
 
 _NOT_A_VARIANT = ("runs", "seed", "chunk_episodes")
 
 
-def _change_label(base: Experiment, exp: Experiment) -> str:
+def _change_label(base: Results, exp: Results) -> str:
     """"gamma=0.99, lr=0.001": what `exp`'s config changes relative to `base` (runs and seed aside)."""
     change = config_differences([base.config, exp.config], ignore=_NOT_A_VARIANT)[1]
     return ", ".join(f"{k.removeprefix('agent.')}={v}" for k, v in change.items()) or exp.path.name
 
 
-def _ablation_groups(items: Sequence[AblationItem], baselines: Sequence[Experiment]):
+def _ablation_groups(items: Sequence[AblationItem], baselines: Sequence[Results]):
     """[(algo, env, [(label, experiment, is_baseline)])] with labels from config differences if not given."""
-    loaded = [(it[0], load_experiment(it[1])) if isinstance(it, tuple) else (None, load_experiment(it))
+    loaded = [(it[0], results.load(it[1])) if isinstance(it, tuple) else (None, results.load(it))
               for it in items]
     groups = []
     for key in dict.fromkeys((e.algo, e.env) for _, e in loaded):
@@ -161,7 +163,7 @@ def _ablation_groups(items: Sequence[AblationItem], baselines: Sequence[Experime
     return groups
 
 
-def ablation_section(items: Sequence[AblationItem], baselines: Sequence[Experiment], fig_dir: Path,
+def ablation_section(items: Sequence[AblationItem], baselines: Sequence[Results], fig_dir: Path,
                      band: str) -> tuple[list[Block], list[dict]]:
     """Per (algo, env): a table of variants, a sentence on which contain the study's number, a figure."""
     if not items:
@@ -197,7 +199,7 @@ def ablation_section(items: Sequence[AblationItem], baselines: Sequence[Experime
     return blocks, out
 
 
-def _command(exp: Experiment) -> str | None:
+def _command(exp: Results) -> str | None:
     """The command recorded with a folder (metadata "command"/"argv", or config "command")."""
     for source in (exp.metadata, exp.config):
         if isinstance(source.get("command"), str):
@@ -225,7 +227,7 @@ def _machine(meta: dict) -> str:
     return ", ".join(str(p) for p in parts if p) or "—"
 
 
-def details_section(exps: Sequence[Experiment], command: str | None) -> list[Block]:
+def details_section(exps: Sequence[Results], command: str | None) -> list[Block]:
     """Wall and compile time, versions, machine, status, and how to reproduce."""
     rows = [[_name(e), e.path.name, _f(e.metadata.get("wall_time_s"), 1), _f(e.metadata.get("compile_time_s"), 1),
              str(e.metadata.get("status", "—")), _machine(e.metadata), _versions(e.metadata)]
@@ -241,7 +243,7 @@ def details_section(exps: Sequence[Experiment], command: str | None) -> list[Blo
     return blocks + [Code("\n".join(f"# {name}\n{c or '(not recorded)'}" for name, c in recorded))]
 
 
-def _experiment_blocks(exps: Sequence[Experiment], ablation_dirs: Sequence[AblationItem], fig_dir: Path,
+def _experiment_blocks(exps: Sequence[Results], ablation_dirs: Sequence[AblationItem], fig_dir: Path,
                        command: str | None, band: str, budget: bool,
                        faithfulness: list[Block]) -> tuple[list[Block], dict]:
     """The sections of results folders (study numbers, conclusion, ablation, budget, `faithfulness`,
@@ -269,7 +271,7 @@ def write_report(dirs: Sequence[str | PathLike], out_dir: str | PathLike, ablati
     if not dirs:
         raise GymlabError("no results folder given")
     sweeps = [load_sweep(d) for d in dirs if is_sweep(d)]
-    exps = load_experiments([d for d in dirs if not is_sweep(d)]) if len(sweeps) < len(dirs) else []
+    exps = results.load_all([d for d in dirs if not is_sweep(d)]) if len(sweeps) < len(dirs) else []
     faithful, faithful_summary = faithfulness_section(faithfulness) if faithfulness is not None else ([], None)
     out = Path(out_dir)
     try:

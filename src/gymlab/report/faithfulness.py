@@ -11,7 +11,7 @@ from typing import Any
 
 from gymlab.errors import GymlabError
 from gymlab.store.files import read_json
-from gymlab.store.folders import display_name
+from gymlab.store.labels import display_name
 from gymlab.report.render import Block, Heading, Para, Table, number
 
 HOW = ("`gymlab faithfulness --out DIR` writes DIR/faithfulness.json (the optimizer check always; update "

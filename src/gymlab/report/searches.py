@@ -10,7 +10,7 @@ import pandas as pd
 
 from gymlab.stats import claims
 from gymlab.stats import core as stats
-from gymlab.store.folders import display_name
+from gymlab.store.labels import display_name
 from gymlab.store.sweep_folder import Sweep, as_number
 from gymlab.report.render import Block, Heading, Para, Table
 from gymlab.report.render import number as _f

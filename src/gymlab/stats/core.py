@@ -1,7 +1,8 @@
 """Statistics of saved results: converged lengths, episodes to solve, and comparisons between experiments.
 
-Pure functions of a records DataFrame (columns run, episode, length, return, cum_steps, loss, value_mean,
-finite; one row per (run, episode)) and an `EnvSpec`. Definitions used throughout:
+Pure functions of a records DataFrame (the columns of `gymlab.store.records.COLUMNS`, one row per (run,
+episode)) and an `EnvSpec`. The bootstrap is `stats.bootstrap`'s (re-exported here). Definitions used
+throughout:
 
 - A run is *non-finite* if any of its episodes has ``finite == False``. Non-finite runs are removed
   before any mean, CI, curve or test and reported separately (`split_finite`); they are never averaged.
@@ -24,13 +25,13 @@ import numpy as np
 import pandas as pd
 
 from gymlab.envs.specs import EnvSpec, get_spec
+from gymlab.stats.bootstrap import (  # noqa: F401  (the one bootstrap, numpy only)
+    BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE, bootstrap_ci,
+)
 from gymlab.stats.summary import (  # noqa: F401  (numpy-only parts, shared with the runner's summary)
-    BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE, WINDOW, assemble, mean_std_ci, quantile_inf, solve_summary,
-    trailing_means,
+    WINDOW, assemble, mean_std_ci, quantile_inf, solve_summary, trailing_means,
 )
 from gymlab.stats.summary import first_solved as first_solved_episode
-
-RECORD_COLUMNS = ("run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite")
 
 
 def _scipy_stats() -> Any:
@@ -96,32 +97,6 @@ def episodes_to_solve(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW
 def iqm(values: np.ndarray, axis: int | None = None) -> float | np.ndarray:
     """Interquartile mean: the mean of the middle 50% (25% trimmed from each end), as rliable defines it."""
     return _scipy_stats().trim_mean(np.asarray(values, dtype=float), 0.25, axis=axis)
-
-
-def bootstrap_ci(
-    values: np.ndarray,
-    confidence: float = CONFIDENCE,
-    n_resamples: int = BOOTSTRAP_RESAMPLES,
-    seed: int = BOOTSTRAP_SEED,
-    statistic: Any = np.mean,
-) -> tuple[float, float]:
-    """Bootstrap CI of `statistic` (the mean; or e.g. `iqm`; must take `axis`) by scipy BCa with a fixed
-    seed (deterministic); (v, v) if all values are equal, NaN if n < 2."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 2:
-        return math.nan, math.nan
-    if np.ptp(values) == 0:
-        return float(values[0]), float(values[0])
-    low, high = math.nan, math.nan
-    for method in ("BCa", "percentile"):  # BCa can degenerate on few distinct values
-        res = _scipy_stats().bootstrap(
-            (values,), statistic, confidence_level=confidence, n_resamples=n_resamples, method=method,
-            rng=np.random.default_rng(seed),
-        )
-        low, high = res.confidence_interval
-        if np.isfinite(low) and np.isfinite(high):
-            break
-    return float(low), float(high)
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray, higher_is_better: bool = True) -> float:

@@ -3,27 +3,23 @@
 The runner writes it at the end of every `gymlab train`, so it must not import pandas or scipy (over a
 second of a small experiment's start-up). The numbers are `stats.summarize`'s, which reads the same
 records as a DataFrame: the definitions are in `stats`' docstring, and the bootstrap CI of the mean is
-scipy.stats.bootstrap's BCa interval (9999 resamples, fixed seed) computed the way scipy 1.17 does it,
-with the normal cdf and its inverse from the standard library (tests/experiments/test_summary.py holds
-both to the pandas/scipy implementation on real results).
+`stats.bootstrap.bootstrap_ci`'s BCa interval (9999 resamples, fixed seed) with the normal cdf and its
+inverse from the standard library (tests/experiments/test_summary.py holds both to the pandas/scipy
+implementation on real results).
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from statistics import NormalDist
 from typing import Any
 
 import numpy as np
 
 from gymlab.envs.specs import EnvSpec, get_spec
+from gymlab.stats.bootstrap import BOOTSTRAP_SEED, CONFIDENCE, bootstrap_ci
 
 WINDOW = 100
-CONFIDENCE = 0.95
-BOOTSTRAP_RESAMPLES = 9999
-BOOTSTRAP_SEED = 0
-_NORMAL = NormalDist()
 
 
 def summarize_records(exp_config: dict, records: dict[str, np.ndarray], window: int = WINDOW,
@@ -126,9 +122,10 @@ def solve_summary(ets: Any) -> dict[str, float]:
 
 
 def mean_std_ci(values: np.ndarray, confidence: float = CONFIDENCE, seed: int = BOOTSTRAP_SEED) -> dict[str, float]:
-    """Mean, sample std and bootstrap CI (`bootstrap_mean_ci`) of the mean of `values`."""
+    """Mean, sample std and bootstrap CI (`bootstrap_ci` of the mean, the standard library's normal) of
+    `values`."""
     values = np.asarray(values, dtype=float)
-    low, high = bootstrap_mean_ci(values, confidence, seed=seed)
+    low, high = bootstrap_ci(values, confidence, seed=seed, normal="stdlib")
     return {
         "n": int(values.size),
         "mean": float(values.mean()) if values.size else math.nan,
@@ -137,79 +134,3 @@ def mean_std_ci(values: np.ndarray, confidence: float = CONFIDENCE, seed: int = 
         "ci_high": high,
         "confidence": confidence,
     }
-
-
-def bootstrap_mean_ci(values: np.ndarray, confidence: float = CONFIDENCE, n_resamples: int = BOOTSTRAP_RESAMPLES,
-                      seed: int = BOOTSTRAP_SEED) -> tuple[float, float]:
-    """`stats.bootstrap_ci` of the mean: BCa, or the percentile interval where BCa is not finite."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 2:
-        return math.nan, math.nan
-    if np.ptp(values) == 0:
-        return float(values[0]), float(values[0])
-    rng = np.random.default_rng(seed)
-    means = values[rng.integers(0, values.size, (n_resamples, values.size))].mean(axis=-1)
-    alpha = (1 - confidence) / 2
-    low, high = _quantile_linear(means, _bca_levels(values, means, alpha))
-    if not (np.isfinite(low) and np.isfinite(high)):  # BCa degenerates on few distinct values
-        low, high = _quantile_linear(means, (alpha, 1 - alpha))
-    return float(low), float(high)
-
-
-def _bca_levels(values: np.ndarray, means: np.ndarray, alpha: float) -> tuple[float, float]:
-    """The BCa interval's two quantile levels (Efron & Tibshirani 14.3, 15.4), in scipy's operation order."""
-    theta = values.mean()
-    z0 = np.float64(_ndtri((np.count_nonzero(means < theta) + np.count_nonzero(means <= theta)) / (2 * means.size)))
-    n = values.size
-    keep = ~np.eye(n, dtype=bool)
-    jack = values[np.broadcast_to(np.arange(n), (n, n))[keep].reshape(n, n - 1)].mean(axis=-1)
-    u = (float(n) - 1) * (jack.mean(keepdims=True) - jack)
-    accel = 1 / 6 * (np.sum(u**3) / float(n) ** 3) / (np.sum(u**2) / float(n) ** 2) ** (3 / 2)
-    z_alpha = _ndtri(alpha)
-    levels = []
-    with np.errstate(all="ignore"):  # numpy's inf/NaN arithmetic, as scipy's arrays do
-        for z in (z_alpha, -z_alpha):
-            num = z0 + z
-            levels.append(_ndtr(float(z0 + num / (1 - accel * num))))
-    return levels[0], levels[1]
-
-
-def _quantile_linear(sorted_or_not: np.ndarray, levels: Any) -> tuple[float, float]:
-    """Hyndman-Fan type 7 quantiles at `levels`, as scipy.stats.quantile computes them; NaN outside [0, 1]."""
-    y = np.sort(sorted_or_not)
-    n = y.size
-    out = []
-    for p in levels:
-        p = float(p)
-        if not 0 <= p <= 1:  # also NaN
-            out.append(math.nan)
-            continue
-        jg = p * n + (1 - p)
-        jp1 = jg // 1
-        j = jp1 - 1
-        g = 0.0 if j < 0 else jg % 1
-        j, jp1 = int(min(max(j, 0.0), n - 1)), int(min(max(jp1, 0.0), n - 1))
-        out.append((1 - g) * y[j] + g * y[jp1])
-    return out[0], out[1]
-
-
-def _ndtr(x: float) -> float:
-    """Standard normal cdf; erfc in the tails, where 1 + erf would lose the small probability."""
-    if math.isnan(x):
-        return math.nan
-    z = x * math.sqrt(0.5)
-    if abs(z) < math.sqrt(0.5):
-        return 0.5 + 0.5 * math.erf(z)
-    tail = 0.5 * math.erfc(abs(z))
-    return 1.0 - tail if z > 0 else tail
-
-
-def _ndtri(p: float) -> float:
-    """Inverse of the standard normal cdf (-inf at 0, inf at 1, NaN outside [0, 1])."""
-    if p == 0:
-        return -math.inf
-    if p == 1:
-        return math.inf
-    if not 0 < p < 1:
-        return math.nan
-    return _NORMAL.inv_cdf(p)

@@ -11,26 +11,33 @@ frac_nonfinite; cells ranked by IQM (then mean) in the env's better direction. T
 the top cells on fresh keys and reports the confirmed best with its CI and the probability of
 improvement (`stats.probability_of_improvement`) over the runner-up, with a paired bootstrap CI (the
 confirmed cells share their run keys, so run i of each is resampled together).
+
+The sweep writes these into DIR/ranking.json (`search_ranking`, then `confirm_phase` nested under
+"confirm"); the report and the figures read that file as written (`read_ranking`), and only where it is
+missing compute the same dict from sweep.parquet with the same functions.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 import numpy as np
 import pandas as pd
-import scipy.stats
 
-from gymlab.envs.specs import get_spec
+from gymlab.errors import GymlabError
 from gymlab.stats import core as stats
+from gymlab.stats.bootstrap import paired_percentile_ci
+from gymlab.store.files import json_safe
+from gymlab.store.sweep_folder import RANKING_FILE, Sweep
 
 POI_RESAMPLES = 2000
 
 
 def run_rows(records: pd.DataFrame, env_id: str, cell: str, phase: str, values: dict[str, Any]) -> pd.DataFrame:
     """The sweep.parquet rows of one cell: one per run (columns in docs/architecture.md)."""
-    spec = get_spec(env_id)
+    spec = stats.get_spec(env_id)
     g = records.groupby("run", sort=True)
     ets = stats.episodes_to_solve(records, spec)
     frame = pd.DataFrame({
@@ -50,19 +57,14 @@ def tuple_free(v: Any) -> Any:
     return "x".join(map(str, v)) if isinstance(v, (list, tuple)) else v
 
 
-def iqm(values: np.ndarray, axis: int = -1) -> Any:
-    """Interquartile mean: the mean of the middle 50 % (25 % cut from each end)."""
-    return scipy.stats.trim_mean(values, 0.25, axis=axis)
-
-
 def cell_scores(rows: pd.DataFrame, seed: int = stats.BOOTSTRAP_SEED) -> dict[str, Any]:
     """The scores of one cell's rows (see the module docstring)."""
     x = rows["converged_mean"].to_numpy(dtype=float)
     mean = stats.mean_std_ci(x, seed=seed)
     return {
         "runs": int(x.size),
-        "iqm": float(iqm(x)) if x.size else math.nan,
-        "iqm_ci": list(stats.bootstrap_ci(x, seed=seed, statistic=iqm)),
+        "iqm": float(stats.iqm(x)) if x.size else math.nan,
+        "iqm_ci": list(stats.bootstrap_ci(x, seed=seed, statistic=stats.iqm, normal="scipy")),
         "mean": mean["mean"],
         "mean_ci": [mean["ci_low"], mean["ci_high"]],
         "mean_all": float(rows["mean_all"].mean()),
@@ -116,12 +118,20 @@ def _by_run(rows: pd.DataFrame, cell: str) -> np.ndarray:
 def paired_poi_ci(x: np.ndarray, y: np.ndarray, higher_is_better: bool, seed: int = stats.BOOTSTRAP_SEED,
                   n_resamples: int = POI_RESAMPLES) -> list[float]:
     """Percentile 95 % CI of P(X > Y) resampling run indices jointly (x[i], y[i] share run i's key)."""
-    rng = np.random.default_rng(seed)
-    n = min(x.size, y.size)
-    draws = [stats.probability_of_improvement(x[idx], y[idx], higher_is_better)
-             for idx in rng.integers(0, n, size=(n_resamples, n))]
-    low, high = np.percentile(draws, [100 * (1 - stats.CONFIDENCE) / 2, 100 * (1 + stats.CONFIDENCE) / 2])
-    return [float(low), float(high)]
+    return paired_percentile_ci(x, y, lambda a, b: stats.probability_of_improvement(a, b, higher_is_better),
+                                n_resamples, stats.CONFIDENCE, seed)
+
+
+def search_ranking(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool) -> dict[str, Any]:
+    """ranking.json of the search phase's rows, its confirm phase still None."""
+    return {"metric": "converged_mean", "higher_is_better": higher_is_better,
+            "cells": rank_cells(rows, cells, higher_is_better), "confirm": None}
+
+
+def confirm_phase(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool, k: int,
+                  seed: int | None) -> dict[str, Any]:
+    """ranking.json's "confirm": the confirm phase's `k` and run seed, and its `confirmation`."""
+    return {"k": k, "seed": seed, **confirmation(rows, cells, higher_is_better)}
 
 
 def format_ranking(ranking: dict[str, Any]) -> str:
@@ -142,3 +152,123 @@ def format_ranking(ranking: dict[str, Any]) -> str:
             lines.append(f"P(improvement over {conf['runner_up']}) = {conf['prob_improvement']:.2f} "
                          f"[{plo:.2f}, {phi:.2f}]")
     return "\n".join(lines)
+
+
+# The read side: ranking.json as the sweep wrote it, for the report and the figures.
+
+CELL_FIELDS = ("cell", "runs", "iqm", "iqm_ci", "mean", "mean_ci", "mean_all", "frac_unsolved", "frac_nonfinite",
+               "rank")
+CONFIRM_FIELDS = ("cells", "confirmed_best", "iqm", "iqm_ci", "mean", "mean_ci", "runner_up", "prob_improvement",
+                  "prob_improvement_ci")
+
+
+@dataclasses.dataclass(frozen=True)
+class Ranking:
+    """A sweep's ranking.json (`data`, as the sweep wrote it: NaN as None), its search cells as a table
+    (`scores`, index: cell, sorted by rank) and where it came from (`source`: ranking.json or sweep.parquet)."""
+
+    data: dict[str, Any]
+    scores: pd.DataFrame
+    source: str
+
+    @property
+    def confirm(self) -> dict[str, Any] | None:
+        """ranking.json's "confirm" (None if no confirm phase ran)."""
+        return self.data["confirm"]
+
+    @property
+    def chosen(self) -> str:
+        """The confirmed best if a confirm phase ran, else the best-ranked search cell."""
+        return str(self.confirm["confirmed_best"]) if self.confirm else str(self.scores.index[0])
+
+    @property
+    def how_chosen(self) -> str:
+        return "confirmed best" if self.confirm else "best IQM"
+
+
+def read_ranking(sweep: Sweep) -> Ranking:
+    """ranking.json of `sweep`, checked, or without one the dict the sweep writes, computed from
+    sweep.parquet by the same functions; GymlabError (one line naming ranking.json) if it is damaged."""
+    data, source = sweep.ranking, RANKING_FILE
+    if data is None:
+        data, source = computed_ranking(sweep), "sweep.parquet"
+    _check_ranking(sweep, data)
+    return Ranking(data, _score_table(sweep, data["cells"]), source)
+
+
+def computed_ranking(sweep: Sweep) -> dict[str, Any]:
+    """What the sweep writes into ranking.json, from its sweep.parquet rows (the confirm phase's cells are
+    those with confirm rows, its seed the one in their folders' config.yaml)."""
+    higher = stats.higher_is_better(sweep.env_spec)
+    ranking = search_ranking(sweep.phase_rows("search"), sweep.spec["cells"], higher)
+    rows = sweep.phase_rows("confirm")
+    if not rows.empty:
+        chosen = [c for c in sweep.spec["cells"] if str(c["name"]) in set(rows["cell"])]
+        ranking["confirm"] = confirm_phase(rows, chosen, higher, sweep.spec.get("confirm"), sweep.confirm_seed())
+    return json_safe(ranking)
+
+
+def _check_ranking(sweep: Sweep, data: dict[str, Any]) -> None:
+    """GymlabError naming ranking.json unless every cell of the sweep has its scores and the confirm phase
+    (if any) names a cell of the sweep."""
+    file = sweep.path / RANKING_FILE
+    cells = data.get("cells")
+    entries = {str(c.get("cell")): c for c in cells if isinstance(c, dict)} if isinstance(cells, list) else {}
+    for name in sweep.cells:
+        if name not in entries:
+            raise GymlabError(f"{file}: no scores for cell {name!r}")
+        _fields(file, f"cell {name!r}", entries[name], CELL_FIELDS)
+    confirm = data.get("confirm")
+    if confirm is None:
+        return
+    _fields(file, "confirm", confirm, CONFIRM_FIELDS)
+    if str(confirm["confirmed_best"]) not in sweep.cells:
+        raise GymlabError(f"{file}: confirmed best {confirm['confirmed_best']!r} is not a cell of the sweep")
+    try:
+        _float(confirm["iqm"]), _pair(confirm["iqm_ci"])
+        if confirm["prob_improvement"] is not None:
+            _float(confirm["prob_improvement"]), _pair(confirm["prob_improvement_ci"])
+        [int(c["runs"]) for c in confirm["cells"]]
+    except (TypeError, ValueError, KeyError) as exc:
+        raise GymlabError(f"{file}: confirm has a bad score ({exc})") from None
+
+
+def _fields(file: Any, what: str, entry: Any, fields: tuple[str, ...]) -> None:
+    missing = [f for f in fields if f not in entry] if isinstance(entry, dict) else list(fields)
+    if missing:
+        raise GymlabError(f"{file}: {what} lacks {', '.join(missing)}")
+
+
+def _score_table(sweep: Sweep, cells: list[dict[str, Any]]) -> pd.DataFrame:
+    """The search cells' scores (NaN for None), index: cell, sorted by rank; runs_finite counted from
+    sweep.parquet (the scores themselves cover every run, finite or not)."""
+    file = sweep.path / RANKING_FILE
+    finite = sweep.phase_rows("search").groupby("cell")["finite"].sum()
+    rows = {}
+    for entry in cells:
+        name = str(entry["cell"])
+        try:
+            rows[name] = {"rank": int(entry["rank"]), "runs": int(entry["runs"]),
+                          "runs_finite": int(finite.get(name, 0)), "iqm": _float(entry["iqm"]),
+                          "iqm_low": _pair(entry["iqm_ci"])[0], "iqm_high": _pair(entry["iqm_ci"])[1],
+                          "mean": _float(entry["mean"]), "mean_low": _pair(entry["mean_ci"])[0],
+                          "mean_high": _pair(entry["mean_ci"])[1],
+                          **{k: _float(entry[k]) for k in ("mean_all", "frac_unsolved", "frac_nonfinite")}}
+        except (TypeError, ValueError) as exc:
+            raise GymlabError(f"{file}: cell {name!r} has a bad score ({exc})") from None
+    table = pd.DataFrame.from_dict(rows, orient="index").loc[list(sweep.cells)]
+    return table.sort_values("rank", kind="stable")
+
+
+def _float(value: Any) -> float:
+    """A score as written: a number, or None for NaN."""
+    if isinstance(value, bool) or not (value is None or isinstance(value, (int, float))):
+        raise ValueError(f"{value!r} is not a number")
+    return math.nan if value is None else float(value)
+
+
+def _pair(value: Any) -> tuple[float, float]:
+    """A CI as written: [low, high]."""
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise ValueError(f"{value!r} is not a [low, high] interval")
+    return _float(value[0]), _float(value[1])

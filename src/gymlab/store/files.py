@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 import yaml
 
+from gymlab.errors import ExperimentError
+
 TMP_SUFFIX = ".tmp"
 
 
@@ -96,14 +98,20 @@ def read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
 def read_json(path: Path, what: str) -> Any:
     """The JSON in `path`; ExperimentError (one line naming the file and `what` it should be) when it is
     missing or unreadable."""
-    from gymlab.errors import ExperimentError
-
     try:
         return json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ExperimentError(f"{path}: no such {what}") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ExperimentError(f"{path}: not a readable {what} ({type(exc).__name__})") from None
+
+
+def read_json_object(path: Path, what: str) -> dict[str, Any]:
+    """`read_json` of a file that must hold a JSON object; ExperimentError (one line) if it does not."""
+    data = read_json(path, what)
+    if not isinstance(data, dict):
+        raise ExperimentError(f"{path}: not a {what} (a JSON object)")
+    return data
 
 
 def json_safe(obj: Any) -> Any:
@@ -133,3 +141,26 @@ def deferred_sigint() -> Iterator[None]:
         signal.signal(signal.SIGINT, previous)
         if received:
             raise KeyboardInterrupt
+
+
+def load_yaml_config(path: str | Path) -> dict[str, Any]:
+    """The mapping in a YAML config file; ExperimentError if it is missing, malformed or not a mapping."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ExperimentError(f"config file not found: {path}") from None
+    except OSError as e:
+        raise ExperimentError(f"cannot read config file {path}: {e.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(e, "problem", None) or str(e).splitlines()[0]
+        raise ExperimentError(f"malformed YAML in {path}{where}: {problem}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ExperimentError(f"config file {path} must hold a mapping of keys to values")
+    return data

@@ -1,31 +1,36 @@
-"""Load a results folder written by the runner.
+"""Load a results folder written by the runner: the one `Results` type that plots, reports and the API use.
 
-    from gymlab.experiments import results
-    res = results.load("results/dqn-CartPole-v0")      # Results(config, metadata, records, ...)
+    from gymlab.store import results
+    res = results.load("results/dqn-CartPole-v0")      # Results(config, metadata, records, summary, path)
     res.records                                         # pandas DataFrame, one row per (run, episode)
     res.curves()                                        # per episode: mean, std, count over runs
-    res.evaluate(episodes=100)                          # greedy evaluation, one row per run
+    res.env, res.algo, res.name, res.env_spec           # "CartPole-v0", "dqn", "DQN on CartPole-v0", EnvSpec
     params = results.load_params("results/dqn-CartPole-v0", run=0)   # nested dict of numpy arrays
 
-`records` columns: run, episode (both from 0), length, return, cum_steps, loss, value_mean, finite, and
-epsilon for DQN. Every problem with the folder is an ExperimentError with a one-line message.
+`records` columns: `store.records.COLUMNS` (run, episode (both from 0), length, return, cum_steps, loss,
+value_mean, finite, and epsilon for DQN). Every problem with the folder is an ExperimentError with a
+one-line message naming it.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
+from collections.abc import Sequence
+from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from gymlab.errors import ExperimentError, first_line
 from gymlab.store import files as _io
 from gymlab.store import trees as _trees
-from gymlab.configs.experiment import load_yaml_config
-from gymlab.errors import ExperimentError, first_line
+from gymlab.store.files import load_yaml_config, read_json_object
+from gymlab.store.labels import display_name
 from gymlab.store.records import REQUIRED
 
 if TYPE_CHECKING:
     import pandas as pd
+
+    from gymlab.envs.specs import EnvSpec
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,6 +43,28 @@ class Results:
     summary: dict = dataclasses.field(default_factory=dict)
     path: Path | None = None
 
+    @property
+    def env(self) -> str:
+        """The environment id of the experiment."""
+        return str(self.config["env"])
+
+    @property
+    def algo(self) -> str:
+        """The algorithm name of the experiment ("reinforce" or "dqn")."""
+        return str(self.config.get("algo", "?"))
+
+    @property
+    def name(self) -> str:
+        """"DQN on CartPole-v0"."""
+        return f"{display_name(self.algo)} on {self.env}"
+
+    @property
+    def env_spec(self) -> EnvSpec:
+        """The environment's time limit and solve criterion."""
+        from gymlab.envs.specs import get_spec
+
+        return get_spec(self.env)
+
     def curves(self) -> pd.DataFrame:
         """Per episode (the index, from 0): mean, std (ddof 1) and count over runs of length and return,
         as columns length_mean, length_std, length_count, return_mean, return_std, return_count."""
@@ -45,43 +72,52 @@ class Results:
         table.columns = [f"{column}_{stat}" for column, stat in table.columns]
         return table
 
-    def evaluate(self, episodes: int = 100, seed: int = 0) -> pd.DataFrame:
-        """Greedy evaluation of every run's final parameters over `episodes` episodes (one row per run:
-        mean/std/min/max length, mean return); see experiments/evaluate.py."""
-        from gymlab.evaluation import evaluate
 
-        if self.path is None:
-            raise ExperimentError("these results have no folder (path) to evaluate")
-        try:
-            return evaluate.evaluate(self.path, episodes=episodes, seed=seed)
-        except ValueError as e:
-            raise ExperimentError(first_line(e)) from None
-
-
-def load(path: str | Path) -> Results:
-    """The complete results folder at `path`; ExperimentError if missing, unfinished or damaged."""
+def load(path: str | PathLike) -> Results:
+    """The complete results folder at `path`, checked (its env known, its records holding the documented
+    columns and at least one episode); ExperimentError (one line) if missing, empty, unfinished or damaged."""
     folder = Path(path)
     config, metadata, summary = load_json_files(folder)
-    return Results(config=config, metadata=metadata, records=load_records(folder), summary=summary, path=folder)
+    if "env" not in config:
+        raise ExperimentError(f"{folder}: config.yaml has no 'env'")
+    from gymlab.envs.specs import get_spec
+
+    try:
+        get_spec(str(config["env"]))
+    except ValueError as exc:
+        raise ExperimentError(f"{folder}: {first_line(exc)}") from None
+    records = load_records(folder)
+    if records.empty:
+        raise ExperimentError(f"{folder}: records.parquet has no episodes")
+    return Results(config=config, metadata=metadata, records=records, summary=summary, path=folder)
 
 
-def load_json_files(path: str | Path) -> tuple[dict, dict, dict]:
+def load_all(paths: Sequence[str | PathLike]) -> list[Results]:
+    """`load` of each path; ExperimentError if none is given."""
+    if not paths:
+        raise ExperimentError("no results folder given")
+    return [load(p) for p in paths]
+
+
+def load_json_files(path: str | PathLike) -> tuple[dict, dict, dict]:
     """(config, metadata, summary) of the complete results folder at `path`, without reading the records
     (no pandas: what `gymlab train` prints at its end); ExperimentError as `load`."""
     folder = Path(path)
     if not folder.is_dir():
         raise ExperimentError(f"no results folder at {folder}")
     if not (folder / "config.yaml").is_file():
+        if not any(folder.iterdir()):
+            raise ExperimentError(f"{folder}: empty folder, not a results folder")
         raise ExperimentError(f"{folder} is not a gymlab results folder (no config.yaml)")
     config = load_yaml_config(folder / "config.yaml")
-    metadata = _load_json(folder / "metadata.json")
+    metadata = read_json_object(folder / "metadata.json", "metadata file")
     if not (folder / "records.parquet").is_file() or metadata.get("status") != "complete":
         done = metadata.get("episodes_done", 0)
         raise ExperimentError(
             f"{folder} is not finished ({done} of {config.get('episodes', '?')} episodes); "
             f"rerun its train command to resume"
         )
-    summary = _load_json(folder / "summary.json") if (folder / "summary.json").is_file() else {}
+    summary = read_json_object(folder / "summary.json", "summary file") if (folder / "summary.json").is_file() else {}
     return config, metadata, summary
 
 
@@ -121,16 +157,3 @@ def load_params_flat(path: str | Path, run: int) -> dict[str, Any]:
 def load_params(path: str | Path, run: int) -> dict[str, Any]:
     """The final parameters of `run` as nested dicts of numpy arrays (the saved "a/b/c" names)."""
     return _trees.nest(load_params_flat(path, run))
-
-
-def _load_json(file: Path) -> dict:
-    """A JSON object; ExperimentError if missing or damaged."""
-    try:
-        data = json.loads(file.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ExperimentError(f"missing {file}") from None
-    except (OSError, ValueError) as e:
-        raise ExperimentError(f"cannot read {file}: {first_line(e)}") from None
-    if not isinstance(data, dict):
-        raise ExperimentError(f"{file} does not hold a JSON object")
-    return data

@@ -2,14 +2,13 @@
 
 Layout (docs/architecture.md, "a sweep folder"): `DIR/sweep.yaml` the resolved spec, `DIR/sweep.parquet`
 one row per (cell, run) with phase "search" or "confirm", `DIR/cells/<name>/` and `DIR/confirm/<name>/`
-ordinary results folders, `DIR/ranking.json` the sweep's scores (optional here: without it the scores
-are computed from sweep.parquet by `sweep_scores`). Every problem is a one-line `GymlabError`.
+ordinary results folders, `DIR/ranking.json` the sweep's scores (optional here: without it
+`stats.sweep_scores.read_ranking` computes them from sweep.parquet). Every problem is a one-line `GymlabError`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from os import PathLike
 from pathlib import Path
@@ -20,6 +19,7 @@ import yaml
 
 from gymlab.envs.specs import EnvSpec, get_spec
 from gymlab.errors import GymlabError
+from gymlab.store.files import load_yaml_config, read_json_object
 
 SPEC_FILE, ROWS_FILE, RANKING_FILE = "sweep.yaml", "sweep.parquet", "ranking.json"
 SPEC_KEYS = ("algo", "env", "runs", "episodes", "keys", "cells")
@@ -91,6 +91,12 @@ class Sweep:
         """The results folder of a cell: cells/<name> (search) or confirm/<name>."""
         return self.path / ("cells" if phase == "search" else "confirm") / name
 
+    def confirm_seed(self) -> int | None:
+        """The seed of the confirm phase's runs, from a confirm folder's config.yaml (None if there is none)."""
+        folders = [self.cell_dir(name, "confirm") for name in dict.fromkeys(self.phase_rows("confirm")["cell"])]
+        config = next((f / "config.yaml" for f in folders if (f / "config.yaml").is_file()), None)
+        return None if config is None else load_yaml_config(config).get("seed")
+
 
 def _fail(path: Path, what: str) -> GymlabError:
     return GymlabError(f"{path}: {what}")
@@ -149,15 +155,7 @@ def _read_rows(path: Path, spec: dict) -> pd.DataFrame:
 def _read_ranking(path: Path) -> dict | None:
     """ranking.json as a dict, None if absent."""
     file = path / RANKING_FILE
-    if not file.is_file():
-        return None
-    try:
-        data = json.loads(file.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise _fail(file, f"cannot read: {str(exc).strip().splitlines()[0]}") from None
-    if not isinstance(data, dict):
-        raise _fail(file, "does not hold a JSON object")
-    return data
+    return read_json_object(file, "sweep ranking") if file.is_file() else None
 
 
 def load_sweep(path: str | PathLike) -> Sweep:

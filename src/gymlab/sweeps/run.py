@@ -31,11 +31,12 @@ from gymlab.envs.specs import get_spec
 from gymlab.experiments import runner
 from gymlab.store import files as _io
 from gymlab.store import lock as _lock
-from gymlab.configs import algorithms as backend
+from gymlab.configs import algorithms
 from gymlab.store import records as records_mod
 from gymlab.store import results
 from gymlab.stats import core as stats
 from gymlab.configs import experiment as config_mod
+from gymlab.configs.experiment import ExperimentConfig, structure
 from gymlab.stats import sweep_scores as sweep_score
 from gymlab.sweeps import spec as spec_mod
 from gymlab.errors import ExperimentError
@@ -50,7 +51,7 @@ def run_sweep(algo: str, env: str, out: str | Path, *, progress: bool = True, qu
     """Resolve (`resolve`'s keywords: grid, random, space, preset, runs, confirm, ...), check and run (or
     resume, or find complete) a sweep in `out`, as `gymlab sweep` does; {"out", "spec", "rows" (DataFrame
     of sweep.parquet), "ranking"}. `backend` trains the compile groups (default: this process; see
-    experiments.units.open_backend)."""
+    backends.local.open_backend)."""
     return execute(resolve(algo, env, **request), out, progress=progress, quiet=quiet, backend=backend)
 
 
@@ -122,15 +123,20 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
     base = spec_mod.spec_base(spec)
     configs = [spec_mod.cell_config(base, c["values"], seed=seed) for c in cells]
     folders = [out / PHASE_DIRS[phase] / c["name"] for c in cells]
-    groups = spec_mod.group_cells(spec, configs)
+    groups = spec_mod.group_cells(configs)
     done = 0
     for g, members in enumerate(groups):
-        outs = [folders[i] for i in members]
-        if not all(runner.folder_status(o) == "complete" for o in outs):
+        # cells already complete (a folder copied in: reproduce's study cells) are not trained again, a
+        # cell's bits not depending on its group mates; a group that began training resumes as it began
+        group_dir = out / "groups" / f"{phase}-g{g}"
+        todo = [i for i in members if runner.folder_status(folders[i]) != "complete"]
+        if todo and group_dir.exists():
+            todo = members
+        if todo:
             Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
-                               f"one program (compile group {g + 1} of {len(groups)})")
-            _train_group(out / "groups" / f"{phase}-g{g}", [configs[i] for i in members], outs, progress, quiet,
-                         where)
+                       f"one program (compile group {g + 1} of {len(groups)}; {len(todo)} to train)")
+            _train_group(group_dir, [configs[i] for i in todo], [folders[i] for i in todo],
+                         progress, quiet, where)
         done += len(members)
     frames = []
     for cell, folder in zip(cells, folders):
@@ -139,45 +145,50 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
     return pd.concat(frames, ignore_index=True)
 
 
-def _train_group(folder: Path, configs: list[dict[str, Any]], outs: list[Path], progress: bool, quiet: bool,
+def group_config(configs: list[ExperimentConfig], outs: list[Path]) -> ExperimentConfig:
+    """The runner's experiment of one compile group: every run of the cells `configs`, its agent the
+    group's structure (traced fields at their defaults) and each cell's traced values in `hp`."""
+    first = configs[0]
+    trainer_cls = algorithms.get_algo(first.algo)
+    per_cell = [_traced_values(trainer_cls, c) for c in configs]
+    hp = {k: tuple(float(v[k]) for v in per_cell) for k in per_cell[0]} if per_cell[0] else None
+    return first.replace(agent=structure(first.agent), runs=first.runs * len(configs),
+                         cells=tuple(str(o.name) for o in outs), hp=hp)
+
+
+def _traced_values(algo: Any, cfg: ExperimentConfig) -> dict[str, np.float32]:
+    """The carry's traced values of `cfg` (float32, as the trainer computes them; none without marks)."""
+    if not cfg.traced_fields:
+        return {}
+    return algo.make_trainer(structure(cfg.agent), cfg.env).hp_values(cfg.agent)
+
+
+def _train_group(folder: Path, configs: list[ExperimentConfig], outs: list[Path], progress: bool, quiet: bool,
                  where: Any = None) -> None:
-    """All runs of the cells `configs` (one structure) as one runner experiment in `folder`, on the backend
-    `where` (None: this process)."""
-    first, runs = configs[0], configs[0]["runs"]
-    # The group's trainer has the Config defaults as numeric values (the carries get the cells'), so
-    # every program it compiles, init included, is the same for any values: another sweep of this
-    # structure finds them all in the compile cache.
-    algo = backend.get_algo(first["algo"])
-    defaults = algo.Config()
-    structure = dataclasses.replace(config_mod.agent_config(first),
-                                    **{k: getattr(defaults, k) for k in backend.numeric_fields(first["algo"])})
-    trainer = algo.make_trainer(structure, first["env"])
-    per_cell = [trainer.hp_values(config_mod.agent_config(c)) for c in configs]
-    hp = {k: np.repeat(np.array([v[k] for v in per_cell], np.float32), runs) for k in per_cell[0]}
-    keys = np.tile(np.asarray(backend.run_keys(first["seed"], runs)), (len(configs), 1))
-    agent = config_mod._plain(dataclasses.asdict(structure))
-    group_config = dict(first, agent=agent, runs=runs * len(configs), cells=[str(o.name) for o in outs],
-                        hp={k: [float(x) for x in v[::runs]] for k, v in hp.items()})
+    """All runs of the cells `configs` (one compile group) as one runner experiment in `folder`, on the
+    backend `where` (None: this process). Every cell uses the same run keys (common random numbers)."""
+    first = configs[0]
+    keys = np.tile(np.asarray(algorithms.run_keys(first.seed, first.runs)), (len(configs), 1))
     finish = functools.partial(_write_cells, configs, outs)
-    runner.run_experiment(group_config, folder, progress=progress, quiet=quiet, backend=where, keys=keys, hp=hp,
-                          finish=finish)
+    runner.run_experiment(group_config(configs, outs), folder, progress=progress, quiet=quiet, backend=where,
+                          keys=keys, finish=finish)
 
 
-def _write_cells(configs: list[dict[str, Any]], outs: list[Path], folder: Path, group_config: dict, trainer: Any,
-                 carries: Any, state: Any, boundary: Any, wall: float, compile_s: float) -> None:
+def _write_cells(configs: list[ExperimentConfig], outs: list[Path], folder: Path, group: ExperimentConfig,
+                 trainer: Any, carries: Any, state: Any, boundary: Any, wall: float, compile_s: float) -> None:
     """The runner's final files of every cell (its slice of the group's runs), then the group is done."""
     import jax
 
-    runs = configs[0]["runs"]
+    runs = configs[0].runs
     records = records_mod.concat_chunks(state.chunks)
     carries = jax.device_get(carries)  # sliced on the host: slicing device arrays would compile per slice
     for j, (cfg, cell_out) in enumerate(zip(configs, outs)):
         part = slice(j * runs, (j + 1) * runs)
         cell_out.mkdir(parents=True, exist_ok=True)
-        _io.write_yaml(cell_out / "config.yaml", cfg)
+        _io.write_yaml(cell_out / "config.yaml", cfg.to_dict())
         cell_state = dataclasses.replace(state, chunks=[{k: v[part] for k, v in records.items()}])
         cell_boundary = None if boundary is None else ({k: v[part] for k, v in boundary[0].items()}, boundary[1])
-        runner._finish(cell_out, cfg, trainer, jax.tree.map(lambda x: x[part], carries), cell_state, cell_boundary,
-                       wall, compile_s)
-    _io.write_json(folder / "metadata.json", {"status": "complete", "cells": group_config["cells"]})
+        runner.finish_folder(cell_out, cfg, trainer, jax.tree.map(lambda x: x[part], carries), cell_state,
+                             cell_boundary, wall, compile_s)
+    _io.write_json(folder / "metadata.json", {"status": "complete", "cells": list(group.cells)})
     shutil.rmtree(folder / runner.CHECKPOINT_DIR, ignore_errors=True)

@@ -22,6 +22,7 @@ import numpy as np
 
 from gymlab.configs import algorithms as backend
 from gymlab.configs import experiment as config_mod
+from gymlab.configs.experiment import ExperimentConfig, compile_group
 from gymlab.errors import ExperimentError
 
 MAX_CELLS = 64  # more cells than this need an explicit yes (--yes)
@@ -120,10 +121,10 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
             raise ExperimentError("a random search needs --random N (N >= 1) and at least one --space KEY=...")
         space = {_agent_key(k, hints): _parse_distribution(k, d, hints) for k, d in req.space.items()}
         keys = list(space)
-        combos = _sample(space, req.random, base["seed"])
+        combos = _sample(space, req.random, base.seed)
     else:
         raise ExperimentError("nothing to sweep: give --grid KEY=V1,V2,... or --random N with --space KEY=...")
-    clash = sorted(set(keys) & {config_mod._canonical_key(k, list(hints)).removeprefix("agent.")
+    clash = sorted(set(keys) & {config_mod.canonical_key(k, list(hints)).removeprefix("agent.")
                                 for k, _ in req.overrides})
     if clash:
         raise ExperimentError(f"{clash[0]!r} is both set and swept; give it in one place")
@@ -134,9 +135,9 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
     cells = [{"name": cell_name(values, ties), "values": _plain(values)} for values in combos]
     for cell in cells:  # every cell resolved (and so validated) now, before anything runs
         cell_config(base, cell["values"])
-    return {"algo": req.algo, "env": req.env, "preset": base["preset"], "runs": base["runs"],
-            "episodes": base["episodes"], "seed": base["seed"], "chunk_episodes": base["chunk_episodes"],
-            "mode": mode, "keys": keys, "cells": cells, "base": base["agent"], "confirm": req.confirm,
+    return {"algo": req.algo, "env": req.env, "preset": base.preset, "runs": base.runs,
+            "episodes": base.episodes, "seed": base.seed, "chunk_episodes": base.chunk_episodes,
+            "mode": mode, "keys": keys, "cells": cells, "base": base.to_dict()["agent"], "confirm": req.confirm,
             **({"ties": ties} if ties else {})}
 
 
@@ -162,28 +163,27 @@ def _grid_groups(grid: dict[str, list[Any]], hints: dict[str, Any]) -> list[tupl
     return groups
 
 
-def cell_config(base: dict[str, Any], values: dict[str, Any], seed: int | None = None) -> dict[str, Any]:
-    """The experiment config of one cell: `base` (a resolved config) with the cell's agent values."""
-    agent = dict(base["agent"], **values)
-    cfg = config_mod.resolve_config(base["algo"], base["env"], preset=base["preset"],
+def cell_config(base: ExperimentConfig, values: dict[str, Any], seed: int | None = None) -> ExperimentConfig:
+    """The experiment config of one cell: `base` with the cell's agent values (and `seed`), checked."""
+    agent = dict(base.to_dict()["agent"], **values)
+    cfg = config_mod.resolve_config(base.algo, base.env, preset=base.preset,
                                     overrides=[(f"agent.{k}", v) for k, v in agent.items()])
-    cfg.update({k: base[k] for k in ("runs", "episodes", "chunk_episodes")}, seed=base["seed"] if seed is None else seed)
-    return cfg
+    return cfg.replace(runs=base.runs, episodes=base.episodes, chunk_episodes=base.chunk_episodes,
+                       seed=base.seed if seed is None else seed)
 
 
-def spec_base(spec: dict[str, Any]) -> dict[str, Any]:
-    """A resolved experiment config from the spec's shared values (the cells add theirs)."""
-    return {k: spec[k] for k in ("algo", "env", "preset", "runs", "episodes", "seed", "chunk_episodes")} | {
-        "agent": spec["base"]}
+def spec_base(spec: dict[str, Any]) -> ExperimentConfig:
+    """The experiment config of the spec's shared values (the cells add theirs)."""
+    return ExperimentConfig.from_dict(
+        {k: spec[k] for k in ("algo", "env", "preset", "runs", "episodes", "seed", "chunk_episodes")}
+        | {"agent": spec["base"]})
 
 
-def group_cells(spec: dict[str, Any], configs: list[dict[str, Any]]) -> list[list[int]]:
-    """Indices of the cells that share every structural field (one compiled program each), in order."""
-    numeric = set(backend.numeric_fields(spec["algo"]))
-    groups: dict[str, list[int]] = {}
+def group_cells(configs: list[ExperimentConfig]) -> list[list[int]]:
+    """Indices of the cells that share a compile group (one compiled program each), in order."""
+    groups: dict[Any, list[int]] = {}
     for i, cfg in enumerate(configs):
-        key = repr(sorted((k, v) for k, v in cfg["agent"].items() if k not in numeric))
-        groups.setdefault(key, []).append(i)
+        groups.setdefault(compile_group(cfg), []).append(i)
     return list(groups.values())
 
 
@@ -207,7 +207,7 @@ def _fmt(v: Any) -> str:
 
 def _agent_key(key: str, hints: dict[str, Any]) -> str:
     """`key` as an agent field name; experiment keys (runs, episodes, ...) cannot be swept."""
-    canonical = config_mod._canonical_key(key, list(hints))
+    canonical = config_mod.canonical_key(key, list(hints))
     if not canonical.startswith("agent."):
         raise ExperimentError(f"{key!r} cannot be swept; sweep agent hyperparameters (runs/episodes/seed are per sweep)")
     return canonical.removeprefix("agent.")
@@ -235,7 +235,7 @@ def _parse_distribution(key: str, text: str, hints: dict[str, Any]) -> tuple:
     parts = rest.split(":")
     if len(parts) != 2:
         raise ExperimentError(f"--space {key}={text}: expected {kind}:LO:HI")
-    lo, hi = (config_mod._to_float(name, p) for p in parts)
+    lo, hi = (config_mod.to_float(name, p) for p in parts)
     if not lo < hi or (kind == "log" and lo <= 0):
         raise ExperimentError(f"--space {key}={text}: needs LO < HI{' and LO > 0' if kind == 'log' else ''}")
     return (kind, lo, hi)
@@ -246,7 +246,7 @@ def _coerce(name: str, value: Any, hints: dict[str, Any]) -> Any:
     with x ("64x64"), since commas separate the values."""
     if typing.get_origin(hints[name]) is tuple and isinstance(value, str):
         value = value.replace("x", ",")
-    return config_mod._coerce(name, value, hints[name])
+    return config_mod.coerce(name, value, hints[name])
 
 
 def _type_name(hint: Any) -> str:

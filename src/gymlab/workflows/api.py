@@ -1,4 +1,4 @@
-"""The Python API: train, load and reproduce from a script or a notebook, each returning `Results`.
+"""The Python API: train, sweep, load and reproduce from a script or a notebook.
 
     import gymlab
     res = gymlab.train("dqn", "CartPole-v0", preset="tuned", runs=5, episodes=300, lr=1e-3, hidden=(128, 128))
@@ -7,6 +7,8 @@
     res.plot()                   # the study's figure, a matplotlib Figure; res.plot(other) overlays
     res.evaluate(episodes=100)   # greedy evaluation of every run's final parameters
     gymlab.load(res.path)        # the same Results from the folder
+    sw = gymlab.sweep("dqn", "CartPole-v0", grid={"lr": [1e-4, 5e-4, 1e-3]}, runs=10, episodes=300, confirm=2)
+    sw.ranking["cells"]; sw.rows; sw.best; sw.cell(sw.best).plot()   # a Sweep; each cell a Results
 
 Everything goes through the same runner, folders and checks as the `gymlab` command line. Bad input
 raises `gymlab.GymlabError` whose message is the one line the CLI prints after `error:`.
@@ -18,7 +20,7 @@ import contextlib
 import dataclasses
 import re
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from os import PathLike
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,6 +29,7 @@ from gymlab.errors import GymlabError
 from gymlab.store import results as results_mod
 
 if TYPE_CHECKING:
+    import pandas as pd
     from matplotlib.figure import Figure
 
 DEFAULT_ROOT = Path("runs")
@@ -55,33 +58,35 @@ class Results(results_mod.Results):
              title: str = "") -> Figure:
         """The study's figure (episode vs. cumulative steps; mean episode length with a band: "std",
         "se" or "ci") of these results and `others` (same environment) overlaid, as a matplotlib Figure."""
-        from gymlab.plots import figures
-        from gymlab.store import folders
+        from gymlab.plots import curves
 
         with user_errors():
-            experiments = [folders.Experiment(Path(r.path or "."), r.config, r.metadata, r.records)
-                           for r in (self, *others)]
+            experiments = [self, *others]
             names = list(labels) if labels is not None else _labels(experiments)
             if len(names) != len(experiments):
                 raise ValueError(f"labels: {len(names)} given for {len(experiments)} results")
-            return figures.curves_figure(list(zip(names, experiments)), band, title)
+            return curves.curves_figure(list(zip(names, experiments)), band, title)
 
     def evaluate(self, episodes: int = 100, seed: int = 0):
         """Greedy evaluation of every run's final parameters over `episodes` episodes: one row per run
         (mean/std/min/max length, mean return)."""
+        from gymlab.evaluation import evaluate
+
         _configure_jax()
+        if self.path is None:
+            raise GymlabError("these results have no folder (path) to evaluate")
         with user_errors():
-            return super().evaluate(episodes=episodes, seed=seed)
+            return evaluate.evaluate(self.path, episodes=episodes, seed=seed)
 
 
-def _labels(experiments: list) -> list[str]:
+def _labels(experiments: list[results_mod.Results]) -> list[str]:
     """"DQN" for one; "DQN tuned", "DQN study" for presets that tell them apart; else what differs."""
-    from gymlab.store import folders
+    from gymlab.store.labels import difference_labels, display_name
 
-    names = [f"{folders.display_name(e.algo)} {e.config.get('preset', '')}".strip() for e in experiments]
+    names = [f"{display_name(e.algo)} {e.config.get('preset', '')}".strip() for e in experiments]
     if len(experiments) == 1:
-        return [folders.display_name(experiments[0].algo)]
-    return names if len(set(names)) == len(names) else folders.difference_labels(experiments)
+        return [display_name(experiments[0].algo)]
+    return names if len(set(names)) == len(names) else difference_labels(experiments)
 
 
 def train(
@@ -139,6 +144,148 @@ def load(path: str | PathLike) -> Results:
     with user_errors():
         base = results_mod.load(path)
     return Results(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)})
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Sweep:
+    """What `sweep` made: the sweep folder `path`, its `ranking` (what ranking.json holds: "cells" best
+    first, each with its scores and rank, and "confirm", the confirm phase or None), its `rows` (what
+    sweep.parquet holds: one row per cell and run, both phases) and its resolved `spec` (sweep.yaml);
+    `cell(name)` is a cell's Results."""
+
+    path: Path
+    ranking: dict[str, Any]
+    rows: pd.DataFrame
+    spec: dict[str, Any]
+
+    @property
+    def cells(self) -> list[str]:
+        """The names of the cells (folders under `path`/cells), in the order of the spec."""
+        return [c["name"] for c in self.spec["cells"]]
+
+    @property
+    def best(self) -> str:
+        """The best cell: confirmed on fresh runs when the sweep had a confirm phase, else ranked first."""
+        confirm = self.ranking.get("confirm")
+        return confirm["confirmed_best"] if confirm else self.ranking["cells"][0]["cell"]
+
+    def cell(self, name: str | None = None, *, confirm: bool = False) -> Results:
+        """The Results of cell `name` (default: `best`): its search runs, or with `confirm` its confirm
+        runs (fresh run keys; only for the cells the confirm phase re-trained)."""
+        from gymlab.sweeps.run import PHASE_DIRS
+
+        name = self.best if name is None else name
+        phase = "confirm" if confirm else "search"
+        trained = self.cells if phase == "search" else [c["cell"] for c in (self.ranking.get("confirm") or {})
+                                                        .get("cells", [])]
+        if name not in trained:
+            raise GymlabError(f"no {phase} cell {name!r} in {self.path}; known: {', '.join(trained) or 'none'}")
+        return load(self.path / PHASE_DIRS[phase] / name)
+
+
+def sweep(
+    algo: str,
+    env: str,
+    out: str | PathLike | None = None,
+    *,
+    grid: Mapping[str | tuple[str, ...], Sequence[Any]] | None = None,
+    random: int = 0,
+    space: Mapping[str, str | tuple] | None = None,
+    preset: str | None = None,
+    runs: int | None = None,
+    episodes: int | None = None,
+    seed: int | None = None,
+    confirm: int = 0,
+    yes: bool = False,
+    backend: str = "local",
+    address: str | None = None,
+    num_cpus_per_unit: int = 1,
+    quiet: bool = False,
+    **overrides: Any,
+) -> Sweep:
+    """Train every cell of a grid or seeded random search and rank the cells, as `gymlab sweep` does.
+
+    Every cell trains on the same run keys (common random numbers), cells that differ only in traced
+    (numeric) values share one compiled program, and a cell's folder equals `train` with its values bit
+    for bit. Rerunning on the same `out` resumes (or finds the sweep complete).
+
+    Args:
+        algo, env: as for `train`.
+        out: the sweep folder. None makes a new one, ./runs/sweep-<algo>-<env>-<YYYYmmdd-HHMMSS>.
+        grid: {key: [values]} as Python values, the Cartesian product of the keys: {"lr": [1e-4, 1e-3],
+            "hidden": [(64, 64), (128, 128)]}; a tuple of keys (or "k1,k2") is tied, one value per cell
+            for all of them: {("lr_policy", "lr_value"): [5e-4, 1e-3]}.
+        random, space: `random` seeded draws from `space`, {key: "log:LO:HI" | "uniform:LO:HI" |
+            "choice:A,B"} or the same as a tuple: ("log", 1e-4, 1e-2), ("choice", 64, 128).
+        preset: named values shared by every cell (`gymlab presets`); None is "study".
+        runs, episodes, seed: per cell (same run keys in every cell); None keeps the preset's / defaults.
+        confirm: re-train the top `confirm` cells on fresh run keys and confirm the best.
+        yes: allow more cells than the limit (64).
+        backend, address, num_cpus_per_unit: where the compile groups train, as `gymlab sweep
+            --backend local|ray --address HOST:PORT --num-cpus-per-unit N`.
+        quiet: no progress bars or status lines.
+        **overrides: config values shared by every cell, as Python values (like `train`'s).
+
+    Raises:
+        GymlabError: bad input (an unknown key, a bad value in a cell, nothing to sweep, a folder of another
+            sweep, ...), with the CLI's one-line message, before anything trains.
+    """
+    from gymlab.backends import local
+    from gymlab.sweeps import run as sweep_mod
+
+    _configure_jax()  # before resolving imports the agents, and so JAX
+    with user_errors():
+        for name, value in (("random", random), ("confirm", confirm)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise GymlabError(f"{name} must be a whole number >= 0, got {value!r}")
+        resolved = sweep_mod.resolve(
+            algo, env, grid=_sweep_grid(grid), random=random, space=_sweep_space(space), preset=preset,
+            overrides=[(key, _plain(value)) for key, value in overrides.items()],
+            runs=_plain(runs), episodes=_plain(episodes), seed=_plain(seed), confirm=confirm, yes=yes)
+        folder = Path(out) if out is not None else _new_folder(f"sweep-{algo}", env)
+        with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+            made = sweep_mod.execute(resolved, folder, progress=not quiet, quiet=quiet, backend=where)
+    return Sweep(Path(made["out"]), made["ranking"], made["rows"], made["spec"])
+
+
+def _sweep_grid(grid: Mapping[Any, Any] | None) -> dict[str, list[Any]]:
+    """`sweep`'s grid as the spec takes it: tied keys joined by commas, values as plain Python values."""
+    out: dict[str, list[Any]] = {}
+    for key, values in (grid or {}).items():
+        name = ",".join(key) if isinstance(key, tuple) else key
+        if not isinstance(name, str):
+            raise GymlabError(f"grid: a key is a name or a tuple of names, got {key!r}")
+        if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+            raise GymlabError(f"grid {name}: expects a list of values, got {values!r}")
+        out[name] = [_plain(v) for v in values]
+    return out
+
+
+def _sweep_space(space: Mapping[str, Any] | None) -> dict[str, str]:
+    """`sweep`'s space as the spec takes it: each distribution as its command-line text."""
+    out: dict[str, str] = {}
+    for key, dist in (space or {}).items():
+        if isinstance(dist, str):
+            out[key] = dist
+        elif isinstance(dist, (tuple, list)) and dist and isinstance(dist[0], str):
+            kind, *rest = dist
+            if kind == "choice" and len(rest) == 1 and isinstance(rest[0], list):
+                rest = rest[0]
+            out[key] = f"{kind}:" + (",".join if kind == "choice" else ":".join)(_cli_text(v) for v in rest)
+        else:
+            raise GymlabError(f"space {key}: expects 'log:LO:HI', 'uniform:LO:HI', 'choice:A,B' or a tuple such "
+                              f"as ('log', 1e-4, 1e-2), got {dist!r}")
+    return out
+
+
+def _cli_text(value: Any) -> str:
+    """A Python value as the command line writes it in a sweep (a tuple's items joined with x)."""
+    value = _plain(value)
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (tuple, list)):
+        return "x".join(_cli_text(v) for v in value)
+    return repr(value) if isinstance(value, float) else str(value)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from gymlab.configs import experiment as config_mod
+from gymlab.configs.experiment import ExperimentConfig
 from gymlab.faithfulness import record as faithfulness_mod
 from gymlab.sweeps import run as sweep_mod
 from gymlab.sweeps import spec as sweep_spec
@@ -107,16 +108,16 @@ def plan_searches(runs: int = 20, seed: int = 0, episodes: int | None = None) ->
     return out
 
 
-def _resolve(p: Planned, runs: int, seed: int, episodes: int | None) -> dict:
+def _resolve(p: Planned, runs: int, seed: int, episodes: int | None) -> ExperimentConfig:
     overrides = [*p.overrides, ("runs", str(runs)), ("seed", str(seed)),
                  ("episodes", str(min(p.episodes, episodes) if episodes else p.episodes))]
     return config_mod.resolve_config(p.algo, p.env, preset=p.preset, overrides=overrides)
 
 
 def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | None = None,
-         ablations: bool = True) -> list[tuple[Path, dict, str | None]]:
+         ablations: bool = True) -> list[tuple[Path, ExperimentConfig, str | None]]:
     """(relative folder, resolved config, ablation label or None) of every experiment, validated up front."""
-    items: list[tuple[Path, dict, str | None]] = [
+    items: list[tuple[Path, ExperimentConfig, str | None]] = [
         (Path(p.folder), _resolve(p, runs, seed, episodes), None) for p in STUDY_PLAN]
     if ablations and ablation_runs > 0:
         baseline = {(p.algo, p.env): p for p in STUDY_PLAN}
@@ -131,7 +132,7 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
               faithfulness: bool = True, validations: Sequence[str | Path] = ()) -> dict:
     """Run (or resume) every planned experiment under `out`, then draw the figures and write the report.
 
-    `backend` trains each experiment's runs (default: this process; see experiments.units.open_backend).
+    `backend` trains each experiment's runs (default: this process; see backends.local.open_backend).
     `searches`: also the study's step-size searches (`SEARCH_PLAN`, `runs` runs per cell, on `backend` too),
     each reason the study gives tested on them in the report. The report has a budget-sensitivity section.
 
@@ -150,12 +151,16 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
     checked = faithfulness_mod.collect_validations(out, validations)
     for i, (folder, exp_config, _) in enumerate(items, 1):
         if not quiet:
-            print(f"[{i}/{len(items)}] {exp_config['algo']} on {exp_config['env']} "
-                  f"({exp_config['preset']}, {folder}): {exp_config['runs']} runs x {exp_config['episodes']} episodes",
-                  flush=True)
+            print(f"[{i}/{len(items)}] {exp_config.algo} on {exp_config.env} ({exp_config.preset}, {folder}): "
+                  f"{exp_config.runs} runs x {exp_config.episodes} episodes", flush=True)
         run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet, backend=backend,
                        tensorboard=Path(tensorboard) / folder if tensorboard is not None else None)
     for i, (folder, spec) in enumerate(sweeps, 1):
+        reused = reuse_study_cells(spec, out / folder, [(out / f, c) for f, c, label in items if label is None])
+        if not quiet:
+            for cell, source in reused:
+                print(f"[search {i}/{len(sweeps)}] cell {cell} is {source} (same values and run keys): copied, "
+                      "not trained", flush=True)
         if not quiet:
             print(f"[search {i}/{len(sweeps)}] {spec['algo']} on {spec['env']} ({folder}): {len(spec['cells'])} "
                   f"cells x {spec['runs']} runs x {spec['episodes']} episodes", flush=True)
@@ -172,3 +177,31 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
                             command=command, budget=True, faithfulness=out / faithfulness_mod.FILE)
     return {"report_md": md, "report_html": html, "figures": out / "figures", "folders": [out / f for f, _, _ in items],
             "searches": [out / f for f, _ in sweeps], "faithfulness": record}
+
+
+def reuse_study_cells(spec: dict, sweep_dir: Path, experiments: Sequence[tuple[Path, ExperimentConfig]]
+                      ) -> list[tuple[str, Path]]:
+    """Copy into a not yet started search sweep every complete experiment folder that equals one of its
+    search cells (the same config, hence the same run keys and bits), so that cell is not trained again;
+    the (cell, source folder) pairs copied. A sweep that has begun training is left as it is."""
+    import shutil
+
+    from gymlab.experiments.runner import folder_status
+
+    if (sweep_dir / "groups").exists():
+        return []
+    base = sweep_spec.spec_base(spec)
+    copied = []
+    for cell in spec["cells"]:
+        target = sweep_dir / sweep_mod.PHASE_DIRS["search"] / cell["name"]
+        cell_config = sweep_spec.cell_config(base, cell["values"])
+        for source, cfg in experiments:
+            if cfg == cell_config and folder_status(source) == "complete" and folder_status(target) != "complete":
+                staging = target.with_name(f".{target.name}.copy")
+                shutil.rmtree(staging, ignore_errors=True)
+                shutil.copytree(source, staging, ignore=shutil.ignore_patterns(".gymlab.lock"))
+                shutil.rmtree(target, ignore_errors=True)
+                staging.rename(target)  # the cell appears whole or not at all
+                copied.append((cell["name"], source))
+                break
+    return copied

@@ -1,4 +1,5 @@
-"""Config fields and their validation, without JAX (so configs and presets load fast)."""
+"""Config fields, static (structure) or traced (data), and their validation, without JAX (so configs and
+presets load fast)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,29 @@ from typing import Any
 
 
 def hp(default: Any, help: str) -> Any:
-    """A config field with a default and the one-line `help` the CLI shows."""
+    """A static config field (structure: it fixes the compiled program) with a default and the one-line
+    `help` the CLI shows."""
     if isinstance(default, (list, dict, set)):
         raise TypeError("config defaults must be immutable (use a tuple)")
-    return dataclasses.field(default=default, metadata={"help": help})
+    return dataclasses.field(default=default, metadata={"help": help, "traced": False})
+
+
+def traced(default: float, help: str) -> Any:
+    """A traced config field (data): a float that travels in the carry (`carry["hp"]`, float32), so runs
+    and sweep cells that differ only in traced fields share one compiled program."""
+    if not isinstance(default, float):
+        raise TypeError("traced fields are floats")
+    return dataclasses.field(default=default, metadata={"help": help, "traced": True})
+
+
+def traced_fields(config_cls: type) -> tuple[str, ...]:
+    """The names of `config_cls`'s traced fields, in field order (none for a Config without marks)."""
+    return tuple(f.name for f in dataclasses.fields(config_cls) if f.metadata.get("traced"))
+
+
+def static_fields(config_cls: type) -> tuple[str, ...]:
+    """The names of `config_cls`'s static fields: everything that is not traced."""
+    return tuple(f.name for f in dataclasses.fields(config_cls) if not f.metadata.get("traced"))
 
 
 def require(ok: bool, message: str) -> None:

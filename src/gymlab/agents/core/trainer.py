@@ -2,22 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
-import typing
 from typing import Any
 
 import jax
 import numpy as np
 import optax
 
-from gymlab.agents.core import torch_optim
-
-
-def numeric_fields(config_cls) -> tuple[str, ...]:
-    """The float fields of a Config: they travel as per-run data (`carry["hp"]`), so runs with other
-    values share one compiled program; every other field is structural (static, part of the program)."""
-    hints = typing.get_type_hints(config_cls)
-    return tuple(f.name for f in dataclasses.fields(config_cls) if hints[f.name] is float)
+from gymlab.agents.core import fields, torch_optim
 
 
 def make_optimizer(
@@ -67,7 +58,7 @@ class Trainer:
     def hp_values(self, config: Any = None) -> dict[str, np.ndarray]:
         """`carry["hp"]` of `config` (default: the trainer's): its numeric fields as float32 scalars."""
         config = config or self.config
-        return {k: np.float32(getattr(config, k)) for k in numeric_fields(type(config))}
+        return {k: np.float32(getattr(config, k)) for k in fields.traced_fields(type(config))}
 
     def _hp(self, hp: dict | None) -> dict:
         """`hp`, or the trainer's own values when None (for calls outside a carry)."""

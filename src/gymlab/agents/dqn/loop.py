@@ -15,11 +15,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from gymlab.agents.core import trainer as base
-from gymlab.agents.core import records as common
-from gymlab.agents.dqn import losses
 from gymlab.agents.core import networks
-from gymlab.agents.dqn import exploration, replay
+from gymlab.agents.core import records as common
+from gymlab.agents.core import trainer as base
+from gymlab.agents.dqn import exploration, losses, replay
 from gymlab.agents.dqn.config import Config
 
 
@@ -47,79 +46,25 @@ class DQNTrainer(base.Trainer):
         self.learn_from = max(c.batch_size, c.learning_starts)
         self.optimizer = self.optimizer_for(self.hp_values())  # its init does not depend on the values
 
-    def optimizer_for(self, hp):
-        """The optimizer with the numeric values `hp` (traced inside the loop: data, not constants)."""
-        c = self.config
-        return base.make_optimizer(
-            c.optimizer, hp["lr"], lr_end=hp["lr_end"], lr_decay_updates=c.lr_decay_updates, amsgrad=c.amsgrad, weight_decay=hp["weight_decay"], clip=c.grad_clip,
-            clip_max=hp["grad_clip_max"],
-        )
+    def _run(self, carry, n):
+        """The loop: until n more episodes end, one environment step (epsilon-greedy `act`, `env_step`,
+        `store` in the replay memory) then one update (`learn_and_record`: sample, `update`, soft target
+        update). The methods below come in the order this calls them."""
 
-    def hp_values(self, config=None):
-        """The numeric fields, plus ln(eps_decay) taken in float64 (as `exploration.epsilon_at` does)."""
-        hp = super().hp_values(config)
-        return hp | {"eps_log_decay": np.float32(math.log((config or self.config).eps_decay))}
+        def body(state):
+            carry, records, done_count = state
+            key, k_act, k_env, k_learn = self.step_keys(carry["key"])
+            carry, (reward, done, q_sa) = self.env_step(dict(carry, key=key), k_act, k_env)
+            carry, row = self.learn_and_record(carry, k_learn, reward, done, q_sa)
+            # Entry done_count is rewritten every step of its episode, so it ends holding the row of the
+            # step that ended it: no select and no read of the old entry per step.
+            records = common.write_record(records, done_count, row)
+            return carry, records, done_count + done.astype(jnp.int32)
 
-    def epsilon(self, hp, step):
-        """Exploration rate after `step` environment steps with the values `hp`."""
-        c = self.config
-        return exploration.epsilon_at(step, hp["eps_start"], hp["eps_end"], hp["eps_decay"], c.eps_schedule,
-                                 c.eps_linear_steps, log_decay=hp["eps_log_decay"])
-
-    def _init(self, key):
-        key, k_net, k_env = jax.random.split(key, 3)
-        online = networks.mlp_init(k_net, self.sizes)
-        obs, env_state = self.env.reset(k_env, self.env_params)
-        zero_f, zero_i = jnp.zeros((), jnp.float32), jnp.zeros((), jnp.int32)
-        return {
-            "online": online,
-            "target": jax.tree.map(jnp.copy, online),
-            "opt_state": self.optimizer.init(online),
-            "memory": replay.memory_init(self.config.memory_size, (self.obs_dim,)),
-            "env_state": env_state,
-            "obs": obs.astype(jnp.float32),
-            "key": key,
-            "cum_steps": zero_i,
-            "finite": jnp.array(True),
-            "hp": self.hp_values(),
-            # running sums of the episode in progress
-            "ep": {"length": zero_i, "return": zero_f, "loss_sum": zero_f, "loss_count": zero_i, "q_sum": zero_f},
-        }
-
-    def td_loss(self, online, target, batch, hp=None):
-        """Mean TD loss of a mini-batch and the mean Q(s, a) of it."""
-        c, hp = self.config, self._hp(hp)
-        q = networks.mlp_apply(online, batch["obs"])
-        q_sa = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
-        q_next_all = networks.mlp_apply(target, batch["next_obs"])
-        if c.double_q:
-            pick = jnp.argmax(networks.mlp_apply(online, batch["next_obs"]), axis=1)
-            q_next = jnp.take_along_axis(q_next_all, pick[:, None], axis=1)[:, 0]
-        else:
-            q_next = jnp.max(q_next_all, axis=1)
-        y = losses.td_target(
-            batch["reward"], q_next, batch["terminated"], batch["truncated"], hp["gamma"], c.bootstrap_on_truncation
-        )
-        err = q_sa - lax.stop_gradient(y)
-        per = losses.huber(err) if c.loss == "huber" else 0.5 * err**2
-        return jnp.mean(per)
-
-    def learn(self, carry, key):
-        """One gradient step on a sampled batch, then the target update; returns (carry, loss)."""
-        batch = replay.memory_sample(carry["memory"], key, self.config.batch_size,
-                                     replacement=self.config.sample_replacement)
-        return self.update(carry, batch)
-
-    def update(self, carry, batch):
-        """One gradient step on the mini-batch `batch` (memory fields, [batch_size] leading), then the
-        target update due at `carry["cum_steps"]`; returns (carry, loss). Pure: parity tests feed it."""
-        loss, grads = jax.value_and_grad(self.td_loss)(carry["online"], carry["target"], batch, carry["hp"])
-        updates, opt_state = self.optimizer_for(carry["hp"]).update(grads, carry["opt_state"], carry["online"])
-        online = jax.tree.map(jnp.add, carry["online"], updates)
-        due = carry["cum_steps"] % self.config.target_update_every == 0
-        soft = losses.soft_update(carry["target"], online, carry["hp"]["tau"])
-        target = jax.tree.map(lambda s, t: jnp.where(due, s, t), soft, carry["target"])
-        return dict(carry, online=online, target=target, opt_state=opt_state), loss
+        records = common.empty_records(n, extra=("epsilon",))
+        state = (carry, records, jnp.zeros((), jnp.int32))
+        carry, records, _ = lax.while_loop(lambda s: s[2] < n, body, state)
+        return carry, records
 
     def step_keys(self, key):
         """(next carry key, act key, env key, learn key) of one loop iteration, from ONE split: the
@@ -135,6 +80,12 @@ class DQNTrainer(base.Trainer):
         random_action = jnp.minimum((u[1] * self.num_actions).astype(jnp.int32), self.num_actions - 1)
         explore = u[0] < self.epsilon(hp, cum_steps)
         return jnp.where(explore, random_action, jnp.argmax(q)).astype(jnp.int32), q
+
+    def epsilon(self, hp, step):
+        """Exploration rate after `step` environment steps with the values `hp`."""
+        c = self.config
+        return exploration.epsilon_at(step, hp["eps_start"], hp["eps_end"], hp["eps_decay"], c.eps_schedule,
+                                 c.eps_linear_steps, log_decay=hp["eps_log_decay"])
 
     def env_step(self, carry, k_act, k_env):
         """Act epsilon-greedily, step the env, store the transition; returns (carry, step outputs)."""
@@ -194,21 +145,73 @@ class DQNTrainer(base.Trainer):
         ep = jax.tree.map(lambda x: jnp.where(done, jnp.zeros_like(x), x), ep)
         return dict(carry, ep=ep, finite=finite), row
 
-    def _run(self, carry, n):
-        def body(state):
-            carry, records, done_count = state
-            key, k_act, k_env, k_learn = self.step_keys(carry["key"])
-            carry, (reward, done, q_sa) = self.env_step(dict(carry, key=key), k_act, k_env)
-            carry, row = self.learn_and_record(carry, k_learn, reward, done, q_sa)
-            # Entry done_count is rewritten every step of its episode, so it ends holding the row of the
-            # step that ended it: no select and no read of the old entry per step.
-            records = common.write_record(records, done_count, row)
-            return carry, records, done_count + done.astype(jnp.int32)
+    def learn(self, carry, key):
+        """One gradient step on a sampled batch, then the target update; returns (carry, loss)."""
+        batch = replay.memory_sample(carry["memory"], key, self.config.batch_size,
+                                     replacement=self.config.sample_replacement)
+        return self.update(carry, batch)
 
-        records = common.empty_records(n, extra=("epsilon",))
-        state = (carry, records, jnp.zeros((), jnp.int32))
-        carry, records, _ = lax.while_loop(lambda s: s[2] < n, body, state)
-        return carry, records
+    def update(self, carry, batch):
+        """One gradient step on the mini-batch `batch` (memory fields, [batch_size] leading), then the
+        target update due at `carry["cum_steps"]`; returns (carry, loss). Pure: parity tests feed it."""
+        loss, grads = jax.value_and_grad(self.td_loss)(carry["online"], carry["target"], batch, carry["hp"])
+        updates, opt_state = self.optimizer_for(carry["hp"]).update(grads, carry["opt_state"], carry["online"])
+        online = jax.tree.map(jnp.add, carry["online"], updates)
+        due = carry["cum_steps"] % self.config.target_update_every == 0
+        soft = losses.soft_update(carry["target"], online, carry["hp"]["tau"])
+        target = jax.tree.map(lambda s, t: jnp.where(due, s, t), soft, carry["target"])
+        return dict(carry, online=online, target=target, opt_state=opt_state), loss
+
+    def td_loss(self, online, target, batch, hp=None):
+        """Mean TD loss of a mini-batch and the mean Q(s, a) of it."""
+        c, hp = self.config, self._hp(hp)
+        q = networks.mlp_apply(online, batch["obs"])
+        q_sa = jnp.take_along_axis(q, batch["action"][:, None], axis=1)[:, 0]
+        q_next_all = networks.mlp_apply(target, batch["next_obs"])
+        if c.double_q:
+            pick = jnp.argmax(networks.mlp_apply(online, batch["next_obs"]), axis=1)
+            q_next = jnp.take_along_axis(q_next_all, pick[:, None], axis=1)[:, 0]
+        else:
+            q_next = jnp.max(q_next_all, axis=1)
+        y = losses.td_target(
+            batch["reward"], q_next, batch["terminated"], batch["truncated"], hp["gamma"], c.bootstrap_on_truncation
+        )
+        err = q_sa - lax.stop_gradient(y)
+        per = losses.huber(err) if c.loss == "huber" else 0.5 * err**2
+        return jnp.mean(per)
+
+    def _init(self, key):
+        key, k_net, k_env = jax.random.split(key, 3)
+        online = networks.mlp_init(k_net, self.sizes)
+        obs, env_state = self.env.reset(k_env, self.env_params)
+        zero_f, zero_i = jnp.zeros((), jnp.float32), jnp.zeros((), jnp.int32)
+        return {
+            "online": online,
+            "target": jax.tree.map(jnp.copy, online),
+            "opt_state": self.optimizer.init(online),
+            "memory": replay.memory_init(self.config.memory_size, (self.obs_dim,)),
+            "env_state": env_state,
+            "obs": obs.astype(jnp.float32),
+            "key": key,
+            "cum_steps": zero_i,
+            "finite": jnp.array(True),
+            "hp": self.hp_values(),
+            # running sums of the episode in progress
+            "ep": {"length": zero_i, "return": zero_f, "loss_sum": zero_f, "loss_count": zero_i, "q_sum": zero_f},
+        }
+
+    def optimizer_for(self, hp):
+        """The optimizer with the numeric values `hp` (traced inside the loop: data, not constants)."""
+        c = self.config
+        return base.make_optimizer(
+            c.optimizer, hp["lr"], lr_end=hp["lr_end"], lr_decay_updates=c.lr_decay_updates, amsgrad=c.amsgrad, weight_decay=hp["weight_decay"], clip=c.grad_clip,
+            clip_max=hp["grad_clip_max"],
+        )
+
+    def hp_values(self, config=None):
+        """The numeric fields, plus ln(eps_decay) taken in float64 (as `exploration.epsilon_at` does)."""
+        hp = super().hp_values(config)
+        return hp | {"eps_log_decay": np.float32(math.log((config or self.config).eps_decay))}
 
     def _greedy(self, params, obs):
         return jnp.argmax(networks.mlp_apply(params["q"], obs), axis=-1)

@@ -11,9 +11,9 @@ from gymlab.agents.core import fields
 class Config:
     """Hyperparameters of REINFORCE with baseline."""
 
-    gamma: float = fields.hp(1.0, "discount factor gamma in [0, 1] (the study uses 1)")
-    lr_policy: float = fields.hp(1e-3, "policy step size alpha_theta")
-    lr_value: float = fields.hp(1e-3, "value (baseline) step size alpha_w")
+    gamma: float = fields.traced(1.0, "discount factor gamma in [0, 1] (the study uses 1)")
+    lr_policy: float = fields.traced(1e-3, "policy step size alpha_theta")
+    lr_value: float = fields.traced(1e-3, "value (baseline) step size alpha_w")
     hidden: tuple[int, ...] = fields.hp((128,), "hidden layer widths of both the policy and the value network")
     optimizer: str = fields.hp("adam", "optimizer of both networks: adam or sgd")
     discount_policy_gradient: bool = fields.hp(

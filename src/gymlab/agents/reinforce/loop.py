@@ -15,10 +15,10 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from gymlab.agents.core import trainer as base
-from gymlab.agents.core import records as common
-from gymlab.agents.reinforce import losses
 from gymlab.agents.core import networks
+from gymlab.agents.core import records as common
+from gymlab.agents.core import trainer as base
+from gymlab.agents.reinforce import losses
 from gymlab.agents.reinforce.config import Config
 
 
@@ -39,25 +39,18 @@ class ReinforceTrainer(base.Trainer):
         self.max_steps = int(self.env_params.max_steps_in_episode)
         self.opt_policy, self.opt_value = self.optimizers_for(self.hp_values())  # init is value-free
 
-    def optimizers_for(self, hp):
-        """(policy, value) optimizers with the step sizes of `hp` (traced inside the loop: data)."""
-        c = self.config
-        return base.make_optimizer(c.optimizer, hp["lr_policy"]), base.make_optimizer(c.optimizer, hp["lr_value"])
+    def _run(self, carry, n):
+        """The loop: n episodes, each generated (`rollout`) then learned from (`update`) and recorded.
+        The methods below come in the order this calls them; `run_device` is the same loop for a
+        device's runs regrouped by length (speed, same bits)."""
+        return lax.scan(self._episode, carry, None, length=n)
 
-    def _init(self, key):
-        key, kp, kv = jax.random.split(key, 3)
-        policy = networks.mlp_init(kp, self.policy_sizes)
-        value = networks.mlp_init(kv, self.value_sizes)
-        return {
-            "policy": policy,
-            "value": value,
-            "opt_policy": self.opt_policy.init(policy),
-            "opt_value": self.opt_value.init(value),
-            "key": key,
-            "cum_steps": jnp.zeros((), jnp.int32),
-            "finite": jnp.array(True),
-            "hp": self.hp_values(),
-        }
+    def _episode(self, carry, _):
+        """One episode and the update on it: (carry, the episode's record)."""
+        key, k_ep = jax.random.split(carry["key"])
+        traj = self.rollout(carry["policy"], k_ep)
+        carry, loss, value_mean = self.update(dict(carry, key=key), traj)
+        return self._recorded(carry, traj, loss, value_mean)
 
     def rollout(self, policy, key):
         """One episode under `policy`, padded to max_steps: obs [T, d], action, reward, mask [T].
@@ -99,16 +92,6 @@ class ReinforceTrainer(base.Trainer):
         bufs = lax.while_loop(lambda c: c[1][2] & (c[0] < n), chunk, init)[2]
         return tuple(b[:T] for b in bufs)
 
-    def episode_losses(self, policy, value, obs, action, reward, mask, hp=None):
-        """(policy_loss, value_loss, v) of one padded episode."""
-        c, gamma = self.config, self._hp(hp)["gamma"]
-        returns = losses.discounted_returns(reward, mask, gamma)
-        log_pi = jax.nn.log_softmax(networks.mlp_apply(policy, obs))
-        log_prob = jnp.take_along_axis(log_pi, action[:, None], axis=1)[:, 0]
-        v = networks.mlp_apply(value, obs)[:, 0]
-        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, gamma, c.discount_policy_gradient)
-        return pl, vl, v
-
     def update(self, carry, traj):
         """Carry after one update of both networks on the episode `traj`; also the loss and mean v."""
         obs, action, reward, mask = traj
@@ -130,15 +113,15 @@ class ReinforceTrainer(base.Trainer):
         value_mean = common.safe_mean(jnp.sum(jnp.where(mask, v, 0.0)), jnp.sum(mask))
         return new, loss, value_mean
 
-    def _run(self, carry, n):
-        return lax.scan(self._episode, carry, None, length=n)
-
-    def _episode(self, carry, _):
-        """One episode and the update on it: (carry, the episode's record)."""
-        key, k_ep = jax.random.split(carry["key"])
-        traj = self.rollout(carry["policy"], k_ep)
-        carry, loss, value_mean = self.update(dict(carry, key=key), traj)
-        return self._recorded(carry, traj, loss, value_mean)
+    def episode_losses(self, policy, value, obs, action, reward, mask, hp=None):
+        """(policy_loss, value_loss, v) of one padded episode."""
+        c, gamma = self.config, self._hp(hp)["gamma"]
+        returns = losses.discounted_returns(reward, mask, gamma)
+        log_pi = jax.nn.log_softmax(networks.mlp_apply(policy, obs))
+        log_prob = jnp.take_along_axis(log_pi, action[:, None], axis=1)[:, 0]
+        v = networks.mlp_apply(value, obs)[:, 0]
+        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, gamma, c.discount_policy_gradient)
+        return pl, vl, v
 
     def _recorded(self, carry, traj, loss, value_mean):
         """(carry with cum_steps advanced, the episode's record) after the update on `traj`."""
@@ -180,6 +163,26 @@ class ReinforceTrainer(base.Trainer):
         rows = jnp.argsort(rows_runs, axis=1)  # [n, runs]: the row of each run, per episode
         records = jax.tree.map(lambda x: jnp.take_along_axis(x, rows, axis=1).T, records)
         return jax.tree.map(lambda x: x[jnp.argsort(runs_at)], carries), records
+
+    def _init(self, key):
+        key, kp, kv = jax.random.split(key, 3)
+        policy = networks.mlp_init(kp, self.policy_sizes)
+        value = networks.mlp_init(kv, self.value_sizes)
+        return {
+            "policy": policy,
+            "value": value,
+            "opt_policy": self.opt_policy.init(policy),
+            "opt_value": self.opt_value.init(value),
+            "key": key,
+            "cum_steps": jnp.zeros((), jnp.int32),
+            "finite": jnp.array(True),
+            "hp": self.hp_values(),
+        }
+
+    def optimizers_for(self, hp):
+        """(policy, value) optimizers with the step sizes of `hp` (traced inside the loop: data)."""
+        c = self.config
+        return base.make_optimizer(c.optimizer, hp["lr_policy"]), base.make_optimizer(c.optimizer, hp["lr_value"])
 
     def _greedy(self, params, obs):
         return jnp.argmax(networks.mlp_apply(params["policy"], obs), axis=-1)
