@@ -89,7 +89,23 @@ def test_the_study_searches_are_sweep_folders_whose_study_cell_is_the_study_expe
             agent = yaml.safe_load((cell / "config.yaml").read_text())["agent"]
             assert agent["lr_policy"] == agent["lr_value"] == pytest.approx(rate)
         study_rate = 8e-4 if env == "Acrobot-v1" else 1e-3  # the study's value: same config and run keys
-        assert_same_results(folder / "cells" / f"lr_policy=lr_value={study_rate:g}", reproduced / f"{algo}-{env}")
+        study_cell = f"lr_policy=lr_value={study_rate:g}"
+        assert_same_results(folder / "cells" / study_cell, reproduced / f"{algo}-{env}")
+        # ... copied from the study experiment, not trained again: the search trained the other cells only
+        trained = [c for g in (folder / "groups").glob("search-g*")
+                   for c in json.loads((g / "metadata.json").read_text())["cells"]]
+        assert study_cell not in trained and len(trained) == len(rates) - 1
+
+
+def test_a_search_cell_trained_without_the_copied_study_cell_equals_gymlab_train(reproduced, tmp_path):
+    """The cells trained beside a copied one are the same bits as each trained alone."""
+    from gymlab.configs.experiment import ExperimentConfig
+    from gymlab.experiments.runner import run_experiment
+
+    algo, env, _, rates = SEARCH_PLAN[0]
+    cell = reproduced / "searches" / f"{algo}-{env}-alpha" / "cells" / f"lr_policy=lr_value={rates[0]:g}"
+    cfg = ExperimentConfig.from_dict(yaml.safe_load((cell / "config.yaml").read_text()))
+    assert_same_results(cell, run_experiment(cfg, tmp_path / "alone", progress=False, quiet=True))
 
 
 def test_the_report_tests_the_study_reasons_and_the_budget(reproduced):

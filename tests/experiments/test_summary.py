@@ -17,10 +17,10 @@ import pandas as pd
 import pytest
 import scipy.stats
 
-from gymlab.store import records as records_mod
-from gymlab.store import results
 from gymlab.stats import bootstrap, summary
 from gymlab.stats import core as stats
+from gymlab.store import records as records_mod
+from gymlab.store import results
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "report"))
 from conftest import synthetic_records  # noqa: E402  (tests/report's learning curves)

@@ -132,7 +132,8 @@ def write_sweep(path: Path, algo: str, env: str, grid: dict[str, list], level, r
 
     keys = list(grid)
     name = lambda values: ",".join(f"{k}={v}" for k, v in values.items())  # noqa: E731
-    cells = [{"name": name(v), "values": v} for v in (dict(zip(keys, combo)) for combo in itertools.product(*grid.values()))]
+    combos = (dict(zip(keys, combo)) for combo in itertools.product(*grid.values()))
+    cells = [{"name": name(v), "values": v} for v in combos]
     base = base or {"lr": 1e-4, "gamma": 1.0, "hidden": [64]}
     higher = get_spec(env).length_goal == "max"
 

@@ -8,9 +8,9 @@ import pandas as pd
 import pytest
 
 from gymlab.errors import GymlabError
-from gymlab.stats import core as stats
 from gymlab.plots.budget import budget_curve, budget_figure, budget_grid, budget_reached
 from gymlab.report.budget import budget_section
+from gymlab.stats import core as stats
 from gymlab.store import results
 
 

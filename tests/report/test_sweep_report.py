@@ -16,9 +16,9 @@ import typer
 import yaml
 from typer.testing import CliRunner
 
-from gymlab.stats import core as stats
-from gymlab.report.build import write_report
 from gymlab.cli.report import register
+from gymlab.report.build import write_report
+from gymlab.stats import core as stats
 
 
 def written(folder) -> dict:
@@ -67,7 +67,8 @@ def test_the_ranking_table_shows_the_numbers_the_sweep_wrote_best_first(lr_repor
         assert row[6:] == [f"{c['mean_all']:.2f}", f"{c['frac_unsolved']:.2f}", f"{c['frac_nonfinite']:.2f}"]
         hand = scores[c["cell"]]  # every run scored, the non-finite ones with the lengths they played
         assert c["iqm"] == pytest.approx(hand["iqm"]) and c["mean"] == pytest.approx(hand["mean"])
-        assert c["mean_all"] == pytest.approx(hand["mean_all"]) and c["frac_nonfinite"] == pytest.approx(hand["nonfinite"])
+        assert c["mean_all"] == pytest.approx(hand["mean_all"])
+        assert c["frac_nonfinite"] == pytest.approx(hand["nonfinite"])
     assert scores["lr=0.003"]["nonfinite"] == pytest.approx(2 / 6)
     assert "scores from ranking.json" in md and summary["sweeps"][0]["scores_from"] == "ranking.json"
     assert [r["iqm"] for r in summary["sweeps"][0]["ranking"]] == [c["iqm"] for c in ranking["cells"]]
@@ -86,7 +87,8 @@ def test_confirmed_best_with_its_ci_and_probability_of_improvement_as_written(lr
     assert "Confirmed best (top cells re-run on fresh run keys" in md
     assert f"{best}, IQM {ci(confirm['iqm'], confirm['iqm_ci'])} over 6 runs" in md
     low, high = confirm["prob_improvement_ci"]
-    assert f"P(improvement) over the runner-up {runner}: {confirm['prob_improvement']:.2f} [{low:.2f}, {high:.2f}]" in md
+    prob = f"{confirm['prob_improvement']:.2f} [{low:.2f}, {high:.2f}]"
+    assert f"P(improvement) over the runner-up {runner}: {prob}" in md
     assert "The preset's values (lr=0.0001) rank #4 of 4." in md
     sweep = summary["sweeps"][0]
     assert sweep["chosen"] == best and sweep["confirmed"] == confirm  # the confirm phase as the sweep wrote it

@@ -35,7 +35,7 @@ def test_each_cell_equals_train_with_its_values(swept, tmp_path):
         cfg = resolve_config(algo, "CartPole-v0", overrides=sets + [(key, value)])
         runner.run_experiment(cfg, tmp_path / value, progress=False, quiet=True)
         cell = out / "cells" / f"{key}={float(value):.6g}"
-        assert results.load(cell).config == cfg  # the cell folder holds train's very config
+        assert results.load(cell).config == cfg.to_dict()  # the cell folder holds train's very config
         assert_same_results(tmp_path / value, cell)
 
 

@@ -64,4 +64,4 @@ def test_structural_grid_makes_compile_groups():
         "dqn", "CartPole-v0", grid={"hidden": ["16x16", "32"], "lr": ["1e-3", "2e-3"]}))
     configs = [sweep_spec.cell_config(sweep_spec.spec_base(spec), c["values"]) for c in spec["cells"]]
     assert spec["cells"][0]["name"] == "hidden=16x16,lr=0.001"
-    assert sweep_spec.group_cells(spec, configs) == [[0, 1], [2, 3]]
+    assert sweep_spec.group_cells(configs) == [[0, 1], [2, 3]]

@@ -71,9 +71,9 @@ def test_run_rows_from_records():
 
 def test_confirm_runs_use_keys_disjoint_from_the_search_keys(tmp_path):
     from gymlab.configs import algorithms as backend
+    from gymlab.configs.experiment import parse_set
     from gymlab.store import results
     from gymlab.sweeps import run as sweep
-    from gymlab.configs.experiment import parse_set
 
     made = sweep.run_sweep("reinforce", "CartPole-v0", tmp_path / "s", grid={"lr_policy": ["1e-3", "3e-3"]},
                            overrides=parse_set(["hidden=8", "chunk_episodes=2"]) + [("runs", "2"), ("episodes", "2")],

@@ -30,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from gymlab.agents.core.fields import static_fields, traced_fields
 from gymlab.configs import algorithms
 from gymlab.errors import ExperimentError
 from gymlab.store.files import load_yaml_config
@@ -122,16 +123,9 @@ class ExperimentConfig:
         return traced_fields(type(self.agent))
 
 
-def traced_fields(config_cls: type) -> tuple[str, ...]:
-    """The traced fields of an agent Config class (none for one whose fields carry no marks)."""
-    return tuple(f.name for f in dataclasses.fields(config_cls) if f.metadata.get("traced"))
-
-
 def compile_group(cfg: ExperimentConfig) -> CompileGroup:
     """The static part of `cfg`: what its compiled program depends on (the one definition)."""
-    traced = set(traced_fields(type(cfg.agent)))
-    static = tuple((f.name, _hashable(getattr(cfg.agent, f.name))) for f in dataclasses.fields(cfg.agent)
-                   if f.name not in traced)
+    static = tuple((name, _hashable(getattr(cfg.agent, name))) for name in static_fields(type(cfg.agent)))
     return CompileGroup(cfg.algo, cfg.env, static)
 
 

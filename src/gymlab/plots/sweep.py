@@ -94,7 +94,8 @@ def _marks(ax, sweep: Sweep, key: str, ranking: Ranking, positions: dict[str, fl
     handles.append(Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
     handles.append(Line2D([], [], color="0.4", marker="o", ls="none", alpha=0.5, ms=3, label="one run"))
     if (~sweep.phase_rows("search")["finite"]).any():
-        handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4, label="non-finite run (scored as played)"))
+        handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4,
+                              label="non-finite run (scored as played)"))
     return handles
 
 

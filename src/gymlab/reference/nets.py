@@ -39,8 +39,3 @@ def load_gymlab(net: MLP, params: dict) -> MLP:
 def all_finite(*nets: nn.Module) -> bool:
     """True when every parameter of `nets` is finite."""
     return all(bool(torch.isfinite(p).all()) for net in nets for p in net.parameters())
-
-
-def seed_everything(seed: int) -> None:
-    """Seed torch's global generator (the reference's only torch randomness) from `seed`."""
-    torch.manual_seed(seed)

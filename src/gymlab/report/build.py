@@ -18,7 +18,8 @@ from gymlab.plots.curves import draw_curves
 from gymlab.plots.figures import plot_experiments
 from gymlab.report.budget import budget_section
 from gymlab.report.faithfulness import faithfulness_section
-from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown, number as _f
+from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown
+from gymlab.report.render import number as _f
 from gymlab.report.searches import reasons_section
 from gymlab.report.study import CONCLUSION, SOURCE, study_result
 from gymlab.report.sweep import sweep_section

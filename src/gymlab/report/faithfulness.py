@@ -10,9 +10,9 @@ from pathlib import Path
 from typing import Any
 
 from gymlab.errors import GymlabError
+from gymlab.report.render import Block, Heading, Para, Table, number
 from gymlab.store.files import read_json
 from gymlab.store.labels import display_name
-from gymlab.report.render import Block, Heading, Para, Table, number
 
 HOW = ("`gymlab faithfulness --out DIR` writes DIR/faithfulness.json (the optimizer check always; update "
        "parity with gymlab[reference]; `--validation FOLDER` adds a `gymlab validate --reference pytorch` "

@@ -8,12 +8,12 @@ from collections.abc import Sequence
 
 import pandas as pd
 
+from gymlab.report.render import Block, Heading, Para, Table
+from gymlab.report.render import number as _f
 from gymlab.stats import claims
 from gymlab.stats import core as stats
 from gymlab.store.labels import display_name
 from gymlab.store.sweep_folder import Sweep, as_number
-from gymlab.report.render import Block, Heading, Para, Table
-from gymlab.report.render import number as _f
 
 RATE_KEYS = ("lr_policy", "lr_value")
 MEASURES = {"unstable": "runs never solved or non-finite", "fluctuation": f"std of the last {stats.WINDOW} lengths",

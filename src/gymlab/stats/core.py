@@ -26,10 +26,18 @@ import pandas as pd
 
 from gymlab.envs.specs import EnvSpec, get_spec
 from gymlab.stats.bootstrap import (  # noqa: F401  (the one bootstrap, numpy only)
-    BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE, bootstrap_ci,
+    BOOTSTRAP_RESAMPLES,
+    BOOTSTRAP_SEED,
+    CONFIDENCE,
+    bootstrap_ci,
 )
 from gymlab.stats.summary import (  # noqa: F401  (numpy-only parts, shared with the runner's summary)
-    WINDOW, assemble, mean_std_ci, quantile_inf, solve_summary, trailing_means,
+    WINDOW,
+    assemble,
+    mean_std_ci,
+    quantile_inf,
+    solve_summary,
+    trailing_means,
 )
 from gymlab.stats.summary import first_solved as first_solved_episode
 

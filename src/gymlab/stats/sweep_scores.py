@@ -5,16 +5,18 @@ Per run (from its cell's records): converged_mean (mean length of the last 100 e
 non-finite keeps its episode lengths in the scores (the broken network played them), so instability
 costs a cell instead of being filtered out; frac_nonfinite says how often it happened.
 
-Per cell: IQM (mean of the middle 50 %, rliable's definition: scipy trim_mean 0.25) and mean of
-converged_mean with seeded bootstrap 95 % CIs (`stats.bootstrap_ci`), mean_all, frac_unsolved,
+Per cell: IQM (mean of the middle 50 %, rliable's definition: `stats.iqm`) and mean of converged_mean
+with seeded BCa bootstrap 95 % CIs (`stats.bootstrap_ci`; the mean's with the standard library's normal,
+as summary.json's, the IQM's with scipy's, as 0.2.1 computed them), mean_all, frac_unsolved,
 frac_nonfinite; cells ranked by IQM (then mean) in the env's better direction. The confirmation re-runs
 the top cells on fresh keys and reports the confirmed best with its CI and the probability of
 improvement (`stats.probability_of_improvement`) over the runner-up, with a paired bootstrap CI (the
 confirmed cells share their run keys, so run i of each is resampled together).
 
-The sweep writes these into DIR/ranking.json (`search_ranking`, then `confirm_phase` nested under
-"confirm"); the report and the figures read that file as written (`read_ranking`), and only where it is
-missing compute the same dict from sweep.parquet with the same functions.
+The sweep (`sweeps.run.execute`) writes these into DIR/ranking.json: `search_ranking`'s dict, the confirm
+phase (`confirm_phase`) nested under "confirm". The report and the figures read that file as written
+(`read_ranking`); only where it is missing do they compute the same dict from sweep.parquet, with the
+same functions.
 """
 
 from __future__ import annotations

@@ -13,21 +13,15 @@ config.yaml gets the new budget; a kill at any point leaves a folder that the sa
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gymlab.store import files as _io
 from gymlab.errors import ExperimentError
+from gymlab.store import files as _io
 
 FILE = "continuation.safetensors"
-
-
-def last_boundary(episodes: int, chunk: int) -> int:
-    """The last chunk boundary at or before `episodes`: its largest multiple of `chunk`."""
-    return episodes - episodes % chunk
 
 
 def save(out: Path, flat_carries: dict[str, np.ndarray], episodes_done: int) -> None:
@@ -64,7 +58,7 @@ def load(out: Path, runs: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndar
     if len(kept) != runs * done:
         raise ExperimentError(f"{out}/records.parquet does not hold {done} episodes of {runs} runs")
     records = {c: kept[c].to_numpy().reshape(runs, done) for c in kept.columns if c not in ("run", "episode")}
-    metadata = json.loads((out / "metadata.json").read_text(encoding="utf-8"))
+    metadata = _io.read_json_object(out / "metadata.json", "metadata file")
     return carries, records, done, metadata
 
 

@@ -84,14 +84,13 @@ def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet:
             _io.write_yaml(out / SPEC_FILE, spec)
         higher = stats.higher_is_better(get_spec(spec["env"]))
         rows = train_phase(spec, out, "search", spec["cells"], spec["seed"], progress, quiet, backend)
-        ranking = {"metric": "converged_mean", "higher_is_better": higher,
-                   "cells": sweep_score.rank_cells(rows, spec["cells"], higher), "confirm": None}
+        ranking = sweep_score.search_ranking(rows, spec["cells"], higher)
         if spec["confirm"]:
             top = {s["cell"] for s in ranking["cells"][: spec["confirm"]]}
             chosen = [c for c in spec["cells"] if c["name"] in top]
             confirm_rows = train_phase(spec, out, "confirm", chosen, confirm_seed(spec), progress, quiet, backend)
-            ranking["confirm"] = {"k": spec["confirm"], "seed": confirm_seed(spec),
-                                  **sweep_score.confirmation(confirm_rows, chosen, higher)}
+            ranking["confirm"] = sweep_score.confirm_phase(confirm_rows, chosen, higher, spec["confirm"],
+                                                           confirm_seed(spec))
             rows = pd.concat([rows, confirm_rows], ignore_index=True)
         _io.write_atomic(out / "sweep.parquet", lambda tmp: rows.to_parquet(tmp, index=False))
         _io.write_json(out / "ranking.json", ranking)
