@@ -29,7 +29,8 @@ COMMANDS = {
     "gymlab --help": [sys.executable, "-c", "from gymlab.cli import main; main(['--help'])"],
     "gymlab presets": [sys.executable, "-c", "from gymlab.cli import main; main(['presets'])"],
 }
-JAX_PROBE = "import sys, atexit; atexit.register(lambda: print('JAX' if 'jax' in sys.modules else 'no JAX', file=sys.stderr)); "
+JAX_PROBE = ("import sys, atexit; "
+             "atexit.register(lambda: print('JAX' if 'jax' in sys.modules else 'no JAX', file=sys.stderr)); ")
 
 
 def wall_times(argv: list[str], repeat: int, env: dict | None = None) -> tuple[list[float], list[float]]:

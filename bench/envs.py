@@ -56,7 +56,8 @@ def jax_runner(reset, step, num_actions, params, num_envs, length, sharded=False
 
     run = jax.vmap(one_env, in_axes=(0, 1, 1))
     if sharded:
-        from jax.sharding import Mesh, PartitionSpec as P
+        from jax.sharding import Mesh
+        from jax.sharding import PartitionSpec as P
 
         mesh = Mesh(np.array(jax.devices()), ("envs",))
         run = jax.shard_map(run, mesh=mesh, in_specs=(P("envs"), P(None, "envs"), P(None, "envs")),

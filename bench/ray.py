@@ -55,7 +55,8 @@ def differences(a: Path, b: Path) -> dict:
     for run in range(ra.config["runs"]):
         pa, pb = results.load_params_flat(a, run), results.load_params_flat(b, run)
         param_diff = max(param_diff, max(float(np.max(np.abs(pa[k] - pb[k]))) for k in pa))
-        lengths = ra.records.query("run == @run")["length"].to_numpy() != rb.records.query("run == @run")["length"].to_numpy()
+        lengths = (ra.records.query("run == @run")["length"].to_numpy()
+                   != rb.records.query("run == @run")["length"].to_numpy())
         if lengths.any():
             first = min(first if first is not None else 10**9, int(np.argmax(lengths)))
     return {"records_differing": differ, "max_abs_param_diff": param_diff,
@@ -116,8 +117,8 @@ def main() -> None:
     from gymlab import _jax_setup
 
     _jax_setup.configure(host_devices=2)
-    from gymlab.store import results
     from gymlab.backends.local import open_backend
+    from gymlab.store import results
 
     what, train, folders = make_case(args)
     tmp = Path(tempfile.mkdtemp(prefix="gymlab-bench-ray-"))

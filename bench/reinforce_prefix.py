@@ -31,7 +31,8 @@ from gymlab.configs import presets  # noqa: E402
 
 def prefixes(max_steps: int, longest: int) -> list[int]:
     """Ks to try: multiples of the rollout chunk, the ones congruent to max_steps mod 32, and max_steps - 1."""
-    chunked = range(reinforce.ROLLOUT_CHUNK * -(-longest // reinforce.ROLLOUT_CHUNK), max_steps, 4 * reinforce.ROLLOUT_CHUNK)
+    chunked = range(reinforce.ROLLOUT_CHUNK * -(-longest // reinforce.ROLLOUT_CHUNK), max_steps,
+                    4 * reinforce.ROLLOUT_CHUNK)
     aligned = list(range(max_steps - 32 * ((max_steps - longest) // 32), max_steps, 32))[:4]
     return sorted({*chunked, *aligned, max_steps - 1})
 

@@ -115,7 +115,8 @@ def main(argv=None) -> None:
             t = statistics.median(times[name][i])
             print(f"    episodes {i * args.chunk:5d}-{(i + 1) * args.chunk:5d}: mean length "
                   f"{n / (args.runs * args.chunk):6.1f}, {t / n * 1e6:.2f} us per actual step = {t / n / full:.3f}x "
-                  f"full-length; paid/actual steps {paid[name][i] / n:.3f}, per paid step {t / paid[name][i] / full:.3f}x")
+                  f"full-length; paid/actual steps {paid[name][i] / n:.3f}, "
+                  f"per paid step {t / paid[name][i] / full:.3f}x")
         total = sum(statistics.median(t) for t in times[name])
         print(f"    {name}: whole run ({args.episodes} episodes, {sum(steps)} steps): {total:.2f} s, "
               f"{total / sum(steps) * 1e6:.2f} us per actual step = {total / sum(steps) / full:.3f}x full-length "

@@ -11,7 +11,8 @@ The training itself is timed in this process on the same compiled program (the r
 and chunks, after a warm-up call), so tax = process wall - training = start-up, imports, tracing and
 cache loading, writing (target <= 1.0 s). Then one more run per variant under bench/tax_probe.py says
 where the tax goes, with the tax measured inside that run too (its wall less its own training time,
-both under the same load: on a busy machine the first figure mixes two loads). PyTorch: the sequential port of bench/torch_dqn.py on one thread, timed over a fixed
+both under the same load: on a busy machine the first figure mixes two loads). \
+PyTorch: the sequential port of bench/torch_dqn.py on one thread, timed over a fixed
 number of steps and extrapolated to the experiment's total env steps (target >= 20x).
 """
 

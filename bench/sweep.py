@@ -30,16 +30,17 @@ _jax_setup.configure()
 import jax  # noqa: E402
 import jax.monitoring  # noqa: E402
 
+from gymlab.configs.experiment import resolve_config  # noqa: E402
 from gymlab.experiments import runner
 from gymlab.store import results
-from gymlab.sweeps import run as sweep  # noqa: E402
-from gymlab.configs.experiment import resolve_config  # noqa: E402
 from gymlab.store.metadata import CompileClock  # noqa: E402
+from gymlab.sweeps import run as sweep  # noqa: E402
 
 LRS = ["1e-4", "2e-4", "3e-4", "5e-4", "8e-4", "1e-3", "2e-3", "5e-3"]
 COMPILES = []
 jax.monitoring.register_event_duration_secs_listener(
-    lambda event, duration, **_: COMPILES.append(event) if event == "/jax/core/compile/backend_compile_duration" else None)
+    lambda event, duration, **_: (
+        COMPILES.append(event) if event == "/jax/core/compile/backend_compile_duration" else None))
 
 
 def timed(fn) -> tuple[float, float, int]:
@@ -91,14 +92,16 @@ def as_commands(tmp: Path, runs: int, episodes: int) -> None:
     def gymlab(args, cache):
         env = {**os.environ, "GYMLAB_CACHE_DIR": str(cache)}
         env.pop("GYMLAB_NO_COMPILE_CACHE")
-        subprocess.run([sys.executable, "-c", "from gymlab.cli import main; main()", *args], check=True, env=env, stdout=subprocess.DEVNULL)
+        subprocess.run([sys.executable, "-c", "from gymlab.cli import main; main()", *args], check=True, env=env,
+                       stdout=subprocess.DEVNULL)
 
     t0 = time.perf_counter()
     for i, lr in enumerate(LRS):
         gymlab(["train", "dqn", "CartPole-v0", "--set", f"lr={lr}", *common, "--out", str(tmp / f"t{i}")], tmp / "c1")
     trains = time.perf_counter() - t0
     t0 = time.perf_counter()
-    gymlab(["sweep", "dqn", "CartPole-v0", "--grid", "lr=" + ",".join(LRS), *common, "--out", str(tmp / "s")], tmp / "c2")
+    gymlab(["sweep", "dqn", "CartPole-v0", "--grid", "lr=" + ",".join(LRS), *common, "--out", str(tmp / "s")],
+           tmp / "c2")
     swept = time.perf_counter() - t0
     print(f"{len(LRS)} x `gymlab train`: {trains:.1f} s wall; one `gymlab sweep`: {swept:.1f} s wall; "
           f"ratio {trains / swept:.2f}x (start-up and compile included, fresh compile cache each)")

@@ -97,8 +97,10 @@ class _TimedFinder(importlib.abc.MetaPathFinder):
 
 
 PATCHES = {  # module: (attribute, label); `Class.method` for methods
-    "gymlab.backends.units": (("_LocalSession.init", "session.init"), ("_LocalSession.advance", "chunk {n} (dispatch)")),
-    "gymlab.experiments.runner": (("_device_get", "device_get (waits for chunks)"), ("_save_checkpoint", "checkpoint {n}"),
+    "gymlab.backends.units": (("_LocalSession.init", "session.init"),
+                              ("_LocalSession.advance", "chunk {n} (dispatch)")),
+    "gymlab.experiments.runner": (("_device_get", "device_get (waits for chunks)"),
+                                  ("_save_checkpoint", "checkpoint {n}"),
                                   ("finish_folder", "finish (final files)"), ("_write_metadata", "metadata (running)"),
                                   ("run_experiment", "run_experiment"), ("_load_checkpoint", "load checkpoint")),
     "gymlab.experiments.memory": (("check_fits", "memory check"),),
@@ -136,8 +138,7 @@ def _listen(event: str, duration: float, **kw) -> None:
 def main(out_json: str, argv: list[str]) -> None:
     sys.meta_path.insert(0, _TimedFinder())
     t = time.perf_counter()
-    from gymlab import _jax_setup
-    from gymlab import cli
+    from gymlab import _jax_setup, cli
 
     _times["import gymlab.cli"] = time.perf_counter() - t
     configure = _jax_setup.configure
@@ -161,7 +162,8 @@ def main(out_json: str, argv: list[str]) -> None:
         programs[e["fun"] or "?"][e["event"]] += e["s"]
         in_phase[e["phase"]][e["event"]] += e["s"]
     loaded = sorted({m.split(".")[0] for m in sys.modules} & set(HEAVY))
-    report = {"start": START, "loaded": loaded, "phases": dict(_times), "programs": {k: dict(v) for k, v in programs.items()},
+    report = {"start": START, "loaded": loaded, "phases": dict(_times),
+              "programs": {k: dict(v) for k, v in programs.items()},
               "events_in_phase": {k: dict(v) for k, v in in_phase.items()},
               "total": START + time.perf_counter() - T0}
     Path(out_json).write_text(json.dumps(report, indent=1))

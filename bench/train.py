@@ -31,8 +31,8 @@ import optax  # noqa: E402
 from gymlab import agents  # noqa: E402
 from gymlab.agents.core import batch
 from gymlab.agents.dqn import loop as dqn  # noqa: E402
-from gymlab.envs import specs  # noqa: E402
 from gymlab.configs import presets  # noqa: E402
+from gymlab.envs import specs  # noqa: E402
 
 
 def best_of(fn, reps: int = 3) -> float:

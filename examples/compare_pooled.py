@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 
-from gymlab.store import results
-from gymlab.stats import core as stats
 from gymlab.faithfulness import validate
+from gymlab.stats import core as stats
+from gymlab.store import results
 
 
 def per_run(folder: Path) -> tuple[np.ndarray, np.ndarray]:

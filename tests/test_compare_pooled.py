@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 
-from gymlab.experiments import runner
 from gymlab.configs import experiment as config
-from gymlab.store import results
+from gymlab.experiments import runner
 from gymlab.stats import core as stats
+from gymlab.store import results
 
 SCRIPT = Path(__file__).resolve().parents[1] / "examples" / "compare_pooled.py"
 

@@ -48,7 +48,8 @@ def imports(path: Path) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:
-                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1] + ([base] if base else []))
+                base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1]
+                                + ([base] if base else []))
             for a in node.names:
                 found.add(f"{base}.{a.name}" if f"{base}.{a.name}" in MODULE_NAMES else base)
     return found
@@ -65,7 +66,8 @@ def package(name: str) -> str | None:
 
 
 def test_the_source_tree_is_read():
-    assert {"gymlab.cli", "gymlab.agents.dqn.loop", "gymlab.workflows.reproduce", "gymlab.store.results"} <= MODULES.keys()
+    assert {"gymlab.cli", "gymlab.agents.dqn.loop", "gymlab.workflows.reproduce",
+            "gymlab.store.results"} <= MODULES.keys()
 
 
 def test_every_package_has_a_place():
@@ -104,7 +106,8 @@ def test_no_import_cycle_among_all_modules():
 def test_only_cli_imports_typer_and_nothing_imports_cli():
     typer_users = sorted(m for m, found in MODULES.items() if any(i.split(".")[0] in ("typer", "click") for i in found))
     assert typer_users and all(package(m) == "cli" for m in typer_users), typer_users
-    cli_users = sorted(m for m, found in MODULES.items() if package(m) != "cli" and any(package(i) == "cli" for i in found))
+    cli_users = sorted(m for m, found in MODULES.items()
+                       if package(m) != "cli" and any(package(i) == "cli" for i in found))
     assert not cli_users, cli_users
 
 

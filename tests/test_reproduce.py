@@ -11,9 +11,9 @@ import yaml
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.store import files as _io
-from gymlab.stats import claims
 from gymlab.faithfulness import validate
+from gymlab.stats import claims
+from gymlab.store import files as _io
 from gymlab.workflows.reproduce import ABLATION_PLAN, SEARCH_PLAN, STUDY_PLAN
 
 sys.path.insert(0, str(Path(__file__).parent / "experiments"))
@@ -62,7 +62,8 @@ def test_every_experiment_folder_is_complete(reproduced):
 def test_figures_and_both_reports(reproduced):
     figures = reproduced / "figures"
     for p in STUDY_PLAN:  # (a) and (b) of each experiment, as PNG and PDF
-        assert list(figures.glob(f"curves_{p.algo}_{p.env}_*.png")) and list(figures.glob(f"curves_{p.algo}_{p.env}_*.pdf"))
+        assert (list(figures.glob(f"curves_{p.algo}_{p.env}_*.png"))
+                and list(figures.glob(f"curves_{p.algo}_{p.env}_*.pdf")))
     for env in ("CartPole-v0", "Acrobot-v1"):
         assert (figures / f"compare_{env}.png").is_file() and (figures / f"compare_{env}.pdf").is_file()
     assert list(figures.glob("ablation_*.png"))
@@ -153,7 +154,8 @@ def test_validations_under_out_are_found_and_a_bad_one_is_refused_before_trainin
                                           "1", "--episodes", "4", "--quiet"])
         assert result.exit_code == 0, result.output
         md = (reproduced / "report.md").read_text()
-        assert "| DQN, Acrobot-v1 (study) | dqn-Acrobot-v1 | PyTorch reference | 4 | 2 / 2 |" in md and "| 1.000 | 1.000 | agree |" in md
+        assert ("| DQN, Acrobot-v1 (study) | dqn-Acrobot-v1 | PyTorch reference | 4 | 2 / 2 |" in md
+                and "| 1.000 | 1.000 | agree |" in md)
     finally:
         (folder / "validation.json").unlink()
         folder.rmdir()

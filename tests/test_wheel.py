@@ -32,7 +32,8 @@ def run(argv, cwd, **kw):
 def test_the_wheel_installs_and_runs_outside_the_repository(tmp_path):
     pytest.importorskip("build")
     dist = tmp_path / "dist"
-    run([sys.executable, "-m", "build", "--no-isolation", "--skip-dependency-check", "--outdir", dist, ROOT], cwd=tmp_path)
+    run([sys.executable, "-m", "build", "--no-isolation", "--skip-dependency-check", "--outdir", dist, ROOT],
+        cwd=tmp_path)
     wheel, = dist.glob("gymlab-*.whl")
     assert list(dist.glob("gymlab-*.tar.gz"))
     names = zipfile.ZipFile(wheel).namelist()
@@ -53,6 +54,7 @@ def test_the_wheel_installs_and_runs_outside_the_repository(tmp_path):
     assert "train" in run([gymlab, "--help"], cwd=tmp_path)
     run([gymlab, "train", "reinforce", "CartPole-v0", "--runs", "1", "--episodes", "2", "--out", "out", "--quiet"],
         cwd=tmp_path)
-    assert (tmp_path / "out" / "summary.json").is_file() and (tmp_path / "out" / "params" / "run_000.safetensors").is_file()
+    assert ((tmp_path / "out" / "summary.json").is_file()
+            and (tmp_path / "out" / "params" / "run_000.safetensors").is_file())
     run([gymlab, "faithfulness", "--out", "faith", "--no-parity"], cwd=tmp_path)  # finds its fixture installed
     assert json.loads((tmp_path / "faith" / "faithfulness.json").read_text())["optimizers"]["passed"] is True

@@ -11,10 +11,10 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from gymlab.agents.dqn import loop as dqn
-from gymlab.agents.reinforce import losses
 from gymlab.agents.core import networks
+from gymlab.agents.dqn import loop as dqn
 from gymlab.agents.reinforce import loop as reinforce
+from gymlab.agents.reinforce import losses
 
 
 def scan_returns(rewards, mask, gamma):

@@ -62,7 +62,9 @@ def test_study_presets_are_the_studys_values():
         d = presets.get_preset("dqn", env_id, "study")
         assert (d.gamma, d.lr, d.batch_size, d.tau, d.memory_size, d.hidden) == (1.0, 1e-4, 128, 0.005, 10_000, hidden)
         assert (d.eps_start, d.eps_decay, d.eps_end, d.eps_schedule) == (0.9, 0.999, 0.05, "exponential")
-        assert (d.optimizer, d.amsgrad, d.loss, d.grad_clip, d.grad_clip_max) == ("adamw", True, "huber", "value", 100.0)
+        assert (d.optimizer, d.amsgrad, d.loss, d.grad_clip, d.grad_clip_max) == (
+            "adamw", True, "huber", "value", 100.0
+        )
 
 
 def test_preset_listing_has_a_source_for_every_value():

@@ -11,8 +11,8 @@ import pytest
 from gymlab import agents  # noqa: E402
 from gymlab.agents.core import batch
 from gymlab.agents.dqn import loop as dqn
-from gymlab.agents.reinforce import losses
 from gymlab.agents.reinforce import loop as reinforce  # noqa: E402
+from gymlab.agents.reinforce import losses
 from gymlab.configs import presets  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parent))

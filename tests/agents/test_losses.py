@@ -5,9 +5,9 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from gymlab.agents.core import networks
 from gymlab.agents.dqn import losses as dqn_losses
 from gymlab.agents.reinforce import losses as rf_losses
-from gymlab.agents.core import networks
 
 
 def test_discounted_returns_by_hand_and_padding_ignored():

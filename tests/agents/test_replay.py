@@ -79,7 +79,8 @@ def test_without_replacement_draws_distinct_filled_slots(size, capacity):
     assert out.shape == (50, 128) and out.min() >= 0 and out.max() < size
     assert all(len(set(row)) == 128 for row in out.tolist())
     if size == 128:  # every slot, each run in its own order
-        assert all(sorted(row) == list(range(128)) for row in out.tolist()) and len({tuple(r) for r in out.tolist()}) == 50
+        assert (all(sorted(row) == list(range(128)) for row in out.tolist())
+                and len({tuple(r) for r in out.tolist()}) == 50)
 
 
 @pytest.mark.parametrize("small", [None, 0])  # None: the shuffle below 4k; 0: the redraw of duplicates
@@ -98,7 +99,8 @@ def test_redraw_of_duplicates_is_uniform_over_subsets_when_many_collide():
     subsets equally likely, and each slot position uniform over the 12 values."""
     out = _samples(12, 4, 12, 60_000, small=0, seed=1)
     subsets = np.sort(out, axis=1) @ (12 ** np.arange(4))
-    index = {s: i for i, s in enumerate(sorted(np.asarray(list(itertools.combinations(range(12), 4))) @ (12 ** np.arange(4))))}
+    index = {s: i for i, s in enumerate(sorted(
+        np.asarray(list(itertools.combinations(range(12), 4))) @ (12 ** np.arange(4))))}
     counts = np.bincount([index[s] for s in subsets.tolist()], minlength=len(index))
     assert len(index) == 495 and stats.chisquare(counts).pvalue > 1e-3
     for j in range(4):

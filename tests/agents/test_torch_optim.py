@@ -9,8 +9,8 @@ import numpy as np
 import optax
 import pytest
 
-from gymlab.agents.core import trainer as base
 from gymlab.agents.core import torch_optim
+from gymlab.agents.core import trainer as base
 from gymlab.faithfulness import optim_check
 from gymlab.faithfulness.optim_check import build, max_error, run
 

@@ -14,7 +14,6 @@ import fake_algo  # noqa: E402
 from gymlab.configs import algorithms as backend  # noqa: E402
 
 
-
 class FakeWiring:
     """Which fake batched trainers were made, and a hook run before each of their chunks."""
 

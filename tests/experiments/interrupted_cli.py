@@ -19,8 +19,8 @@ from gymlab import _jax_setup
 _jax_setup.configure()
 
 from gymlab import cli  # noqa: E402
-from gymlab.store import files as _io
 from gymlab.configs import algorithms as backend  # noqa: E402
+from gymlab.store import files as _io
 
 MODE = os.environ.get("GYMLAB_TEST_MODE", "")
 

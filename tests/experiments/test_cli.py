@@ -6,7 +6,6 @@ import json
 
 import pytest
 import yaml
-
 from exp_helpers import snapshot
 
 FAKE = ["train", "fake", "CartPole-v0", "--runs", "2", "--episodes", "4", "--set", "chunk_episodes=2"]

@@ -7,7 +7,6 @@ import json
 
 import pytest
 import yaml
-
 from exp_helpers import snapshot
 from test_cli import FAKE, assert_one_line_error
 

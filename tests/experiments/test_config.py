@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from gymlab.errors import GymlabError
 from gymlab.configs.experiment import ExperimentConfig, compile_group, config_differences, parse_set, resolve_config
+from gymlab.errors import GymlabError
 
 
 def test_defaults_and_the_resolved_shape(fake):

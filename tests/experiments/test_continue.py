@@ -6,14 +6,12 @@ from __future__ import annotations
 import json
 
 import pytest
-
-from gymlab.errors import GymlabError
-from gymlab.store import results
-from gymlab.configs.experiment import resolve_config
-from gymlab.errors import TrainingInterrupted
-from gymlab.experiments.runner import folder_status, run_experiment
-
 from exp_helpers import assert_same_results, snapshot
+
+from gymlab.configs.experiment import resolve_config
+from gymlab.errors import GymlabError, TrainingInterrupted
+from gymlab.experiments.runner import folder_status, run_experiment
+from gymlab.store import results
 
 
 def config(algo="fake", episodes=10, chunk=3, runs=3, **agent):

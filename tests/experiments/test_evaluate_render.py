@@ -10,8 +10,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from gymlab.store import results
 from gymlab.evaluation.evaluate import evaluate
+from gymlab.store import results
 
 COLUMNS = ["run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite"]
 HAS_RENDER = all(importlib.util.find_spec(m) for m in ("imageio", "pygame"))

@@ -11,9 +11,9 @@ import pytest
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.faithfulness import record as faithfulness
-from gymlab.faithfulness import optim_check
 from gymlab.errors import ExperimentError
+from gymlab.faithfulness import optim_check
+from gymlab.faithfulness import record as faithfulness
 
 
 @pytest.fixture(scope="module")

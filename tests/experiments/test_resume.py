@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from exp_helpers import assert_same_results
 
 HERE = Path(__file__).parent

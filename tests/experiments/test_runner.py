@@ -8,14 +8,12 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
-
-from gymlab.errors import GymlabError
-from gymlab.store import results
-from gymlab.configs.experiment import resolve_config
-from gymlab.errors import TrainingInterrupted
-from gymlab.experiments.runner import folder_status, run_experiment
-
 from exp_helpers import assert_same_results, snapshot
+
+from gymlab.configs.experiment import resolve_config
+from gymlab.errors import GymlabError, TrainingInterrupted
+from gymlab.experiments.runner import folder_status, run_experiment
+from gymlab.store import results
 
 COLUMNS = ["run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite", "epsilon"]
 

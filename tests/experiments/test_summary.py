@@ -88,7 +88,8 @@ def test_numpy_summary_equals_the_pandas_scipy_one(env, kwargs):
 
 def test_the_bootstrap_equals_scipys_bca_on_many_samples():
     rng = np.random.default_rng(5)
-    samples = [rng.normal(100, 30, n) for n in (2, 3, 5, 20, 37)] + [rng.integers(0, 4, n).astype(float) for n in (4, 20)]
+    samples = ([rng.normal(100, 30, n) for n in (2, 3, 5, 20, 37)]
+               + [rng.integers(0, 4, n).astype(float) for n in (4, 20)])
     samples += [np.r_[np.full(19, 200.0), 150.0], np.r_[np.full(10, 9.0), np.full(10, 10.0)], np.array([1.0, 1.0])]
     samples += [np.round(rng.gamma(2, 40, 20), 2) for _ in range(20)]
     exact = 0

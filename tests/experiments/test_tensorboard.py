@@ -4,15 +4,13 @@ by the runner after every chunk (also across a resume and a continuation) and by
 from __future__ import annotations
 
 import pytest
+from exp_helpers import assert_events_match_records
 
-from gymlab.errors import GymlabError
-from gymlab.store import results
 from gymlab.configs.experiment import resolve_config
-from gymlab.errors import TrainingInterrupted
+from gymlab.errors import GymlabError, TrainingInterrupted
 from gymlab.experiments.runner import run_experiment
 from gymlab.experiments.tensorboard import export_tensorboard, run_dir
-
-from exp_helpers import assert_events_match_records
+from gymlab.store import results
 
 
 def config(episodes=10, **agent):

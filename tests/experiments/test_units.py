@@ -34,7 +34,8 @@ def test_a_sweep_group_is_split_into_units_of_whole_cells_unless_that_leaves_few
                                                                                      workers, expected):
     from gymlab.configs.experiment import resolve_config
 
-    group = resolve_config("dqn", "CartPole-v0").replace(runs=cells * per_cell, cells=tuple(f"c{i}" for i in range(cells)))
+    group = resolve_config("dqn", "CartPole-v0").replace(runs=cells * per_cell,
+                                                          cells=tuple(f"c{i}" for i in range(cells)))
     split = units.unit_runs(group, mode, devices, workers)
     assert [[r.start, r.stop] for r in split] == expected
     whole_cells = all(len(r) % per_cell == 0 for r in split)

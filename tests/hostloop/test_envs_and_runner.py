@@ -8,13 +8,12 @@ import pandas as pd
 import pytest
 from gymnasium import spaces
 
-from gymlab import agents
+from gymlab import agents, errors
 from gymlab.agents.host import trainers as hostloop
+from gymlab.configs import experiment as config
 from gymlab.envs.specs import get_spec
 from gymlab.errors import GymlabError
 from gymlab.experiments import runner
-from gymlab.configs import experiment as config
-from gymlab import errors
 from gymlab.faithfulness import validate
 
 pytestmark = pytest.mark.filterwarnings("ignore:.*CartPole-v0 is out of date")
@@ -114,8 +113,7 @@ def test_validate_reports_both_sides_and_the_speed_ratio(tmp_path):
 
 
 def test_evaluate_and_render_a_gymnasium_folder(tmp_path):
-    from gymlab.evaluation import evaluate
-    from gymlab.evaluation import render
+    from gymlab.evaluation import evaluate, render
 
     runner.run_experiment(_exp(episodes=2, chunk=2), tmp_path / "run", progress=False, quiet=True)
     table = evaluate.evaluate(tmp_path / "run", episodes=3, seed=1)

@@ -5,10 +5,10 @@ path would use, so both paths see identical transitions: every record and every 
 bit for bit after several episodes, updates included.
 """
 
+import jax_backed
 import numpy as np
 import pytest
 
-import jax_backed
 from conftest import keys, tree_equal
 from gymlab import agents
 from gymlab.agents.core import batch

@@ -26,13 +26,13 @@ from gymlab import _jax_setup
 
 _jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout: 2 devices, like the workers
 
+from ray_helpers import SWEEPS, episodes_saved  # noqa: E402
+
+from gymlab.backends.local import open_backend  # noqa: E402
+from gymlab.backends.units import make_trainer  # noqa: E402
 from gymlab.configs.experiment import parse_set, resolve_config  # noqa: E402
 from gymlab.experiments.runner import run_experiment  # noqa: E402
 from gymlab.sweeps.run import run_sweep  # noqa: E402
-from gymlab.backends.local import open_backend  # noqa: E402
-from gymlab.backends.units import make_trainer  # noqa: E402
-
-from ray_helpers import SWEEPS, episodes_saved  # noqa: E402
 
 
 def config(algo: str, runs: int, episodes: int, chunk: int, *extra: tuple[str, str]) -> dict:

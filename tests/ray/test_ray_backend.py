@@ -8,10 +8,19 @@ import sys
 
 import pandas as pd
 import pytest
-
 from exp_helpers import assert_same_results
-from ray_helpers import (CLI, env, episodes_saved, interrupted_on_ray, killed_locally, netns_command, read_json,
-                         require_netns, scenario, shared_report)
+from ray_helpers import (
+    CLI,
+    env,
+    episodes_saved,
+    interrupted_on_ray,
+    killed_locally,
+    netns_command,
+    read_json,
+    require_netns,
+    scenario,
+    shared_report,
+)
 
 TRAIN_RF = ["train", "reinforce", "CartPole-v0", "--runs", "20", "--episodes", "6", "--set", "chunk_episodes=2",
             "--quiet"]

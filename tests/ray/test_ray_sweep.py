@@ -8,10 +8,21 @@ import subprocess
 
 import pandas as pd
 import pytest
-
 from exp_helpers import assert_same_results
-from ray_helpers import (CLI, SWEEPS, env, episodes_saved, interrupted_on_ray, killed_locally, netns_command,
-                         read_json, require_netns, scenario, shared_report, sweep_args)
+from ray_helpers import (
+    CLI,
+    SWEEPS,
+    env,
+    episodes_saved,
+    interrupted_on_ray,
+    killed_locally,
+    netns_command,
+    read_json,
+    require_netns,
+    scenario,
+    shared_report,
+    sweep_args,
+)
 
 
 def cell_names(name: str) -> list[str]:

@@ -10,8 +10,8 @@ import dataclasses
 import pytest
 
 from gymlab.agents.dqn import loop as dqn
-from gymlab.faithfulness import parity
 from gymlab.configs.presets import get_preset
+from gymlab.faithfulness import parity
 from gymlab.reference import dqn as ref_dqn
 
 CASES = parity.dqn_cases()

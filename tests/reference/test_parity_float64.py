@@ -19,8 +19,8 @@ import pytest
 
 from gymlab.agents.core import trainer as base
 from gymlab.agents.reinforce import loop as reinforce
-from gymlab.faithfulness import parity
 from gymlab.configs.presets import get_preset
+from gymlab.faithfulness import parity
 
 TOL = 1e-10  # measured: <= 1.3e-15 in every case below (DQN and REINFORCE, both envs)
 
@@ -52,7 +52,8 @@ def test_dqn_update_matches_the_tutorial_at_batch_128(env_id, amsgrad, clip, cli
 @pytest.mark.parametrize("optimizer,lr", [("adam", None), ("sgd", 1e-5)])
 def test_reinforce_update_matches_on_full_length_episodes(env_id, reward, optimizer, lr):
     config = get_preset("reinforce", env_id)
-    config = dataclasses.replace(config, optimizer=optimizer, **({} if lr is None else {"lr_policy": lr, "lr_value": lr}))
+    config = dataclasses.replace(config, optimizer=optimizer,
+                                 **({} if lr is None else {"lr_policy": lr, "lr_value": lr}))
     max_steps = reinforce.ReinforceTrainer(config, env_id).max_steps
     diff = parity.reinforce_parity(config, env_id, reward, max_length=max_steps, dtype=np.float64)
     assert diff["loss_rel"] <= 1e-10, diff

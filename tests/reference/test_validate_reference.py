@@ -9,9 +9,8 @@ import pandas as pd
 from typer.testing import CliRunner
 
 from gymlab.cli import app
-from gymlab.faithfulness import reference_runs
+from gymlab.faithfulness import reference_runs, validate
 from gymlab.store import results
-from gymlab.faithfulness import validate
 
 
 def test_validate_writes_a_results_folder_and_the_verdict(tmp_path):
@@ -42,7 +41,8 @@ def test_finished_reference_runs_are_reused_and_a_rerun_is_the_same(tmp_path):
     reference_runs.run_reference(cfg, out, workers=1)
     assert reference_runs.run_file(out, 1).read_bytes() == saved_run
     again = pd.read_parquet(out / "records.parquet")
-    pd.testing.assert_frame_equal(first.drop(columns=["loss", "value_mean"]), again.drop(columns=["loss", "value_mean"]))
+    pd.testing.assert_frame_equal(first.drop(columns=["loss", "value_mean"]),
+                                  again.drop(columns=["loss", "value_mean"]))
     assert len(first) == 8 and first["length"].between(1, 200).all()
 
 

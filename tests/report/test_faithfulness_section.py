@@ -13,11 +13,11 @@ import pytest
 from typer.testing import CliRunner
 
 from gymlab.errors import GymlabError
-from gymlab.store import files as _io
 from gymlab.faithfulness import record as faithfulness
 from gymlab.faithfulness import validate
 from gymlab.report.build import write_report
 from gymlab.report.render import number
+from gymlab.store import files as _io
 
 HAS_TORCH = importlib.util.find_spec("torch") is not None
 

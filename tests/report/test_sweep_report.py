@@ -235,9 +235,11 @@ def test_the_gymlab_command_itself_exits_2(lr_sweep, tmp_path):
 
 def test_sweep_report_reads_saved_results_only(lr_sweep, tmp_path):
     """In a fresh interpreter, a sweep report and a budget section import no agent or training code."""
-    code = ("import sys; from gymlab.report.build import write_report; from gymlab.report.budget import budget_section; "
+    code = ("import sys; from gymlab.report.build import write_report; "
+            "from gymlab.report.budget import budget_section; "
             f"write_report([{str(lr_sweep)!r}], {str(tmp_path)!r}); "
-            f"budget_section([{str(lr_sweep / 'cells' / 'lr=0.001')!r}], __import__('pathlib').Path({str(tmp_path)!r})); "
+            f"budget_section([{str(lr_sweep / 'cells' / 'lr=0.001')!r}], "
+            f"__import__('pathlib').Path({str(tmp_path)!r})); "
             "print(sorted(m for m in sys.modules if m.startswith(('gymlab.agents', 'gymlab.experiments.runner'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
     assert out.stdout.strip() == "[]"

@@ -5,13 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from exp_helpers import assert_same_results
 from sweep_helpers import DQN_SETS, RF_SETS
 
-from exp_helpers import assert_same_results
+from gymlab.configs.experiment import parse_set, resolve_config
 from gymlab.experiments import runner
 from gymlab.store import results
 from gymlab.sweeps import run as sweep
-from gymlab.configs.experiment import parse_set, resolve_config
 
 CASES = {
     "dqn": ("lr", ["1e-3", "3e-4"], DQN_SETS),

@@ -50,9 +50,11 @@ def test_spec_file_and_options_resolve_alike():
     by_options = sweep_spec.resolve_spec(req)
     assert [c["name"] for c in by_options["cells"]] == ["lr=0.001", "lr=0.002"] and by_options["runs"] == 3
     random = sweep_spec.resolve_spec(sweep_spec.SweepRequest("dqn", "CartPole-v0", random=5,
-                                                             space={"lr": "log:1e-4:1e-2", "double_q": "choice:true,false"}))
+                                                             space={"lr": "log:1e-4:1e-2",
+                                                                    "double_q": "choice:true,false"}))
     again = sweep_spec.resolve_spec(sweep_spec.SweepRequest("dqn", "CartPole-v0", random=5,
-                                                            space={"lr": "log:1e-4:1e-2", "double_q": "choice:true,false"}))
+                                                            space={"lr": "log:1e-4:1e-2",
+                                                                   "double_q": "choice:true,false"}))
     assert random == again and random["mode"] == "random"  # seeded
     assert all(1e-4 <= c["values"]["lr"] <= 1e-2 for c in random["cells"])
 

@@ -8,11 +8,11 @@ import time
 
 import pandas as pd
 import pytest
+from exp_helpers import assert_same_results
 from sweep_helpers import RF_SETS, gymlab_proc, sets
 
-from exp_helpers import assert_same_results
-from gymlab.sweeps import run as sweep
 from gymlab.configs.experiment import parse_set
+from gymlab.sweeps import run as sweep
 
 GRID = ["--grid", "lr_policy=1e-3,3e-3"]
 ARGS = ["sweep", "reinforce", "CartPole-v0", *GRID, "--runs", "2", "--episodes", "8", *sets(RF_SETS), "--quiet"]

@@ -11,14 +11,13 @@ import sys
 import numpy as np
 import pandas as pd
 import pytest
+from exp_helpers import assert_events_match_records, assert_same_results
 from matplotlib.figure import Figure
 
 import gymlab
+from gymlab.configs.experiment import resolve_config
 from gymlab.evaluation import evaluate
 from gymlab.store import results
-from gymlab.configs.experiment import resolve_config
-
-from exp_helpers import assert_events_match_records, assert_same_results
 
 TINY = {"runs": 2, "episodes": 6, "chunk_episodes": 3, "quiet": True}
 

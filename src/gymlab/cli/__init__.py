@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover
     from click import ClickException as _UsageError
 
 import gymlab  # noqa: E402
-from gymlab.cli import export, inspect, reproduce, report, sweep, train, validate  # noqa: E402
+from gymlab.cli import export, inspect, report, reproduce, sweep, train, validate  # noqa: E402
 from gymlab.cli._common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, error, plain_text_options  # noqa: E402
 
 app = typer.Typer(

@@ -7,8 +7,17 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import (Dir, Json, Quiet, emit_json, jax_command, print_plain_table, print_table, status,
-                               user_errors)
+from gymlab.cli._common import (
+    Dir,
+    Json,
+    Quiet,
+    emit_json,
+    jax_command,
+    print_plain_table,
+    print_table,
+    status,
+    user_errors,
+)
 
 
 def evaluate(
@@ -20,8 +29,8 @@ def evaluate(
 ) -> None:
     """Greedy evaluation of every run's final parameters: a per-run table and the mean."""
     from gymlab.envs.specs import get_spec
-    from gymlab.store.files import load_yaml_config
     from gymlab.evaluation.evaluate import evaluate as run_evaluation
+    from gymlab.store.files import load_yaml_config
 
     with status(f"evaluating {path} ({episodes} episodes per run)", quiet or json_out):
         table = run_evaluation(path, episodes=episodes, seed=seed)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
@@ -11,7 +11,7 @@ import typer
 from gymlab.cli._common import Json, Quiet, emit_json, user_errors
 
 
-class Band(str, Enum):
+class Band(StrEnum):
     """Band around the mean learning curve."""
 
     std = "std"

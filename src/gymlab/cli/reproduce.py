@@ -23,7 +23,8 @@ def reproduce(
     address: Address = None,
     num_cpus_per_unit: CpusPerUnit = 1,
     tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write TensorBoard events, "
-                                                     "DIR/<experiment folder>/run_NNN (extra: gymlab[tensorboard]).")] = None,
+                                                     "DIR/<experiment folder>/run_NNN "
+                                                     "(extra: gymlab[tensorboard]).")] = None,
     searches: Annotated[bool, typer.Option("--searches/--no-searches", help="Also the study's step-size "
                                            "searches (REINFORCE, tied rates; RUNS runs per cell).")] = True,
     faithfulness: Annotated[bool, typer.Option("--faithfulness/--no-faithfulness", help="Also measure "

@@ -22,11 +22,13 @@ def register(app: typer.Typer) -> None:
         grid: Annotated[Many, typer.Option("--grid", metavar="KEY=V1,V2,...",
                                            help="Values of one key (repeatable: the Cartesian product); "
                                                 "tuple values join items with x, e.g. hidden=64x64,128x128; "
-                                                "keys joined by commas are tied: lr_policy,lr_value=1e-3,2e-3.")] = None,
+                                                "keys joined by commas are tied: "
+                                                "lr_policy,lr_value=1e-3,2e-3.")] = None,
         random: Annotated[int, typer.Option("--random", metavar="N", min=0,
                                             help="N seeded random draws from --space.")] = 0,
         space: Annotated[Many, typer.Option("--space", metavar="KEY=DIST",
-                                            help="KEY=log:LO:HI, KEY=uniform:LO:HI or KEY=choice:A,B (repeatable).")] = None,
+                                            help="KEY=log:LO:HI, KEY=uniform:LO:HI or KEY=choice:A,B "
+                                                 "(repeatable).")] = None,
         spec: Annotated[Path | None, typer.Option("--spec", metavar="FILE.yaml",
                                                   help="YAML sweep file (grid/random/space/set/...); "
                                                        "command-line options win.")] = None,
@@ -37,9 +39,11 @@ def register(app: typer.Typer) -> None:
                                            help="One value shared by every cell (repeatable).")] = None,
         runs: Annotated[str | None, typer.Option(metavar="R", help="Runs per cell (same keys in every cell).")] = None,
         episodes: Annotated[str | None, typer.Option(metavar="N", help="Episodes per run.")] = None,
-        seed: Annotated[str | None, typer.Option(metavar="S", help="Sweep seed; run i of every cell uses (S, i).")] = None,
+        seed: Annotated[str | None, typer.Option(metavar="S",
+                                                 help="Sweep seed; run i of every cell uses (S, i).")] = None,
         confirm: Annotated[int, typer.Option(metavar="K", min=0,
-                                             help="Re-run the top K cells on fresh run keys and confirm the best.")] = 0,
+                                             help="Re-run the top K cells on fresh run keys and "
+                                                  "confirm the best.")] = 0,
         yes: Annotated[bool, typer.Option("--yes", help="Allow more cells than the limit.")] = False,
         out: Annotated[Path | None, typer.Option(help="Sweep folder (default results/sweep-ALGO-ENV). "
                                                       "Rerunning the same command on it resumes.")] = None,
@@ -51,11 +55,11 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Train every cell of a grid or random search (one compiled program per structure), rank the cells;
         prints the ranking (--json: what DIR/ranking.json holds)."""
-        from gymlab.sweeps import run as sweep_mod
-        from gymlab.stats import sweep_scores as sweep_score
-        from gymlab.sweeps import spec as sweep_spec
         from gymlab.backends import local
         from gymlab.configs.experiment import parse_set
+        from gymlab.stats import sweep_scores as sweep_score
+        from gymlab.sweeps import run as sweep_mod
+        from gymlab.sweeps import spec as sweep_spec
 
         resolved = sweep_mod.resolve(  # bad input is refused before any backend starts
             algo, env, grid=sweep_spec.parse_grid(grid or []), random=random,

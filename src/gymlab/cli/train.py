@@ -12,7 +12,9 @@ from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, emit_
 
 def train(
     algo: Annotated[str, typer.Argument(help="Algorithm: reinforce or dqn.", show_default=False)],
-    env: Annotated[str, typer.Argument(help="Environment id: CartPole-v0, CartPole-v1, Acrobot-v1, or gymnasium:<id> (any Gymnasium env with a Box observation and Discrete actions, stepped in a host loop).",
+    env: Annotated[str, typer.Argument(help="Environment id: CartPole-v0, CartPole-v1, Acrobot-v1, or gymnasium:<id> "
+                                            "(any Gymnasium env with a Box observation and Discrete actions, "
+                                            "stepped in a host loop).",
                                        show_default=False)],
     preset: Annotated[str | None, typer.Option(help="Named preset of values (see `gymlab presets`).")] = None,
     config: Annotated[Path | None, typer.Option("--config", metavar="FILE.yaml",
@@ -31,16 +33,17 @@ def train(
     address: Address = None,
     num_cpus_per_unit: CpusPerUnit = 1,
     tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write every run's scalars "
-                                                     "as TensorBoard events to DIR (extra: gymlab[tensorboard]).")] = None,
+                                                     "as TensorBoard events to DIR "
+                                                     "(extra: gymlab[tensorboard]).")] = None,
     quiet: Quiet = False,
     json_out: Json = False,
 ) -> None:
     """Train ALGO on ENV for several runs; results, checkpoints and resume in --out; then the result table."""
+    from gymlab.backends import local
+    from gymlab.configs.experiment import parse_set, resolve_config
     from gymlab.experiments import runner
     from gymlab.store import files as _io
     from gymlab.store import results
-    from gymlab.backends import local
-    from gymlab.configs.experiment import parse_set, resolve_config
 
     overrides = parse_set(set_ or [])
     overrides += [(k, v) for k, v in (("runs", runs), ("episodes", episodes), ("seed", seed)) if v is not None]

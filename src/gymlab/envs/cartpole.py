@@ -6,8 +6,8 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
-from gymlab.envs import _struct as struct
 
+from gymlab.envs import _struct as struct
 from gymlab.envs import dynamics
 from gymlab.envs.core import Environment, float_dtype, time_limit
 from gymlab.envs.params import CartPoleParams

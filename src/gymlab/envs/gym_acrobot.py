@@ -6,8 +6,8 @@ import numpy as np
 from gymnasium import spaces
 
 from gymlab.envs import dynamics
-from gymlab.envs.params import AcrobotParams as EnvParams
 from gymlab.envs.gym_base import ClassicControlEnv, reset_bounds
+from gymlab.envs.params import AcrobotParams as EnvParams
 
 
 class AcrobotEnv(ClassicControlEnv):

@@ -12,11 +12,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from gymlab.store import trees as _trees
 from gymlab.configs import algorithms as backend
-from gymlab.store import results
 from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError
+from gymlab.store import results
+from gymlab.store import trees as _trees
 
 
 def load_policy(path: str | Path) -> tuple[Any, list[Any], dict]:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gymlab.store import files as _io
 from gymlab.configs import algorithms as backend
 from gymlab.errors import ExperimentError, first_line
+from gymlab.store import files as _io
 
 FORMATS = (".gif", ".mp4")
 DEFAULT_FPS = {"CartPole": 50, "Acrobot": 15}  # the Gymnasium classes' render_fps
@@ -24,7 +24,8 @@ def check_render_extra(suffix: str) -> None:
         try:
             import imageio_ffmpeg  # noqa: F401
         except ImportError:
-            raise ExperimentError("writing .mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); or use .gif") from None
+            raise ExperimentError("writing .mp4 needs imageio-ffmpeg (pip install imageio-ffmpeg); "
+                                  "or use .gif") from None
 
 
 def render(path: str | Path, out_file: str | Path, run: int = 0, seed: int = 0, fps: int | None = None) -> int:

@@ -9,7 +9,6 @@ and the final DataFrame) and a fixed allowance for Python, JAX and XLA. All floa
 from __future__ import annotations
 
 import os
-from typing import Any
 
 from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError

@@ -190,7 +190,8 @@ def _with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
     import jax
 
     if set(hp) != set(carries.get("hp", {})):
-        raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's {sorted(carries.get('hp', {}))}")
+        raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's "
+                              f"{sorted(carries.get('hp', {}))}")
     per_run = next(x for x in jax.tree.leaves(carries) if x.ndim == 1)  # placed as the other [runs] arrays
     if not isinstance(per_run, jax.Array):  # a backend with host (numpy) carries keeps them on the host
         return dict(carries, hp={k: np.asarray(v, np.float32) for k, v in hp.items()})
@@ -287,8 +288,8 @@ def finish_folder(out: Path, exp_config: ExperimentConfig, trainer: Any, carries
                   boundary: tuple[dict[str, np.ndarray], int] | None, wall: float, compile_s: float) -> None:
     """Write the final files (the continuation state at the last chunk boundary, metadata last, marking
     the folder complete) and drop the checkpoint."""
-    from gymlab.store import results
     from gymlab.stats import summary
+    from gymlab.store import results
 
     host = _device_get(carries)
     params_dir = out / "params"
@@ -319,11 +320,8 @@ def _write_metadata(out: Path, exp_config: ExperimentConfig, status: str, state:
 
 
 def _read_json(path: Path) -> dict:
-    """A JSON object from `path`, or {} if it is missing or unreadable."""
-    import json
-
+    """A JSON object from `path`, or {} if it is missing or unreadable (folder_status only guesses)."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+        return _io.read_json_object(path, "metadata file")
+    except ExperimentError:
         return {}
-    return data if isinstance(data, dict) else {}

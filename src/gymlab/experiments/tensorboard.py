@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.store import files as _io
 from gymlab.configs import experiment as config_mod
 from gymlab.errors import ExperimentError
+from gymlab.store import files as _io
 
 METRICS = ("length", "return", "loss", "value_mean", "epsilon")
 AXES = ("episode", "env_steps")  # tag prefixes: step = episode index, step = cum_steps

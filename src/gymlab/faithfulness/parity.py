@@ -23,8 +23,8 @@ import jax.numpy as jnp
 import numpy as np
 import torch
 
-from gymlab.agents.dqn import loop as dqn
 from gymlab.agents.core import networks
+from gymlab.agents.dqn import loop as dqn
 from gymlab.agents.reinforce import loop as reinforce
 from gymlab.configs.presets import get_preset
 from gymlab.reference import dqn as ref_dqn

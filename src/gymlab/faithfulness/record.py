@@ -23,8 +23,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from gymlab.store import files as _io
 from gymlab.errors import ExperimentError
+from gymlab.store import files as _io
 
 FILE = "faithfulness.json"
 VALIDATION_DIR = "validation"  # OUT/validation/<name>/validation.json are found without being named

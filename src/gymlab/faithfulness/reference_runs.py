@@ -14,7 +14,6 @@ from __future__ import annotations
 import multiprocessing
 import time
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -41,9 +40,9 @@ def run_file(out: Path, run: int) -> Path:
 def run_reference(exp_config: ExperimentConfig, out: str | Path, workers: int = 2, quiet: bool = True) -> Path:
     """Train the missing reference runs of `exp_config` (its env gymnasium:<id>) in `workers` processes,
     then write the folder's final files (config.yaml with `reference: pytorch`); the folder's path."""
+    from gymlab.errors import ExperimentError
     from gymlab.experiments import runner
     from gymlab.store import lock as _lock
-    from gymlab.errors import ExperimentError
 
     out = Path(out)
     check_reference(exp_config)
@@ -104,8 +103,8 @@ def _train_one(job: tuple[ExperimentConfig, str, int]) -> int:
 
 def _finish(out: Path, exp_config: ExperimentConfig, workers: int) -> None:
     """records.parquet, params/, summary.json, metadata.json (last) from the saved runs."""
-    from gymlab.store import results
     from gymlab.stats import summary
+    from gymlab.store import results
 
     runs, chunks, seconds = exp_config.runs, [], []
     (out / "params").mkdir(exist_ok=True)
@@ -113,7 +112,8 @@ def _finish(out: Path, exp_config: ExperimentConfig, workers: int) -> None:
         try:
             arrays, meta = _io.read_arrays(run_file(out, run))
         except Exception as e:  # safetensors raises several types for a damaged file
-            raise ExperimentError(f"cannot read {run_file(out, run)} ({e}); remove it to train that run again") from None
+            raise ExperimentError(f"cannot read {run_file(out, run)} ({e}); "
+                                  "remove it to train that run again") from None
         chunks.append({k.removeprefix("records/"): v[None] for k, v in arrays.items() if k.startswith("records/")})
         params = {k.removeprefix("params/"): v for k, v in arrays.items() if k.startswith("params/")}
         _io.write_arrays(results.params_path(out, run), params, metadata={"run": str(run)})

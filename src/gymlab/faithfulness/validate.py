@@ -1,4 +1,5 @@
-"""The validation experiment (the `gymlab validate` command is in cli/validate.py): one preset trained on gymlab's compiled env and on the real Gymnasium env.
+"""The validation experiment (the `gymlab validate` command is in cli/validate.py): one preset trained on \
+gymlab's compiled env and on the real Gymnasium env.
 
     gymlab validate reinforce --env Acrobot-v1 --runs 8 --episodes 500
 
@@ -86,8 +87,8 @@ def side_configs(algo: str, env_id: str, preset: str, runs: int, episodes: int, 
 
 def compare_folders(compiled_dir: Path, other_dir: Path, other: str = "gymnasium") -> dict[str, Any]:
     """Learning outcomes and speed of two complete results folders of the same experiment."""
-    from gymlab.store import results
     from gymlab.stats import core as stats
+    from gymlab.store import results
 
     sides = {"compiled": results.load(compiled_dir), other: results.load(other_dir)}
     summaries = {k: stats.summarize(r) for k, r in sides.items()}

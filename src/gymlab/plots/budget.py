@@ -82,7 +82,8 @@ def budget_figure(series: Sequence[tuple[str, Results]], study_mean: float | Non
                               label="first budget whose 95% CI holds it"))
     sign = "≥" if spec.length_goal == "max" else "≤"
     ax.axhline(spec.solved_length, color="k", ls=":", lw=0.9)
-    handles.append(Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
+    handles.append(Line2D([], [], color="k", ls=":", lw=0.9,
+                          label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
     ax.set(xlabel="episode budget B (episodes per run)", ylabel="converged length at B (steps)",
            ylim=(0, spec.max_episode_steps * 1.05), xlim=(0, None))
     ax.set_title(f"{display_name(exp.algo)} on {exp.env}: converged length against the budget\n"

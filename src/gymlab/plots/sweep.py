@@ -91,7 +91,8 @@ def _marks(ax, sweep: Sweep, key: str, ranking: Ranking, positions: dict[str, fl
                               label=f"preset ({sweep.spec.get('preset') or 'default'}): {key}={value_label(preset)}"))
     sign = "≥" if spec.length_goal == "max" else "≤"
     ax.axhline(spec.solved_length, color="k", ls=":", lw=0.9)
-    handles.append(Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
+    handles.append(Line2D([], [], color="k", ls=":", lw=0.9,
+                          label=f"solved: 100-episode mean {sign} {spec.solved_length:g}"))
     handles.append(Line2D([], [], color="0.4", marker="o", ls="none", alpha=0.5, ms=3, label="one run"))
     if (~sweep.phase_rows("search")["finite"]).any():
         handles.append(Line2D([], [], color="0.3", marker="x", ls="none", ms=4,
@@ -166,7 +167,8 @@ def heatmap_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
     scores, chosen = ranking.scores, ranking.chosen
     key_y, key_x = sweep.axes
     ys, xs = _grid_axis(sweep, key_y), _grid_axis(sweep, key_x)
-    where = {name: (ys.index(value_label(v[key_y])), xs.index(value_label(v[key_x]))) for name, v in sweep.cells.items()}
+    where = {name: (ys.index(value_label(v[key_y])), xs.index(value_label(v[key_x])))
+             for name, v in sweep.cells.items()}
     iqm = np.full((len(ys), len(xs)), np.nan)
     for name, (i, j) in where.items():
         iqm[i, j] = scores.loc[name, "iqm"]
@@ -175,7 +177,8 @@ def heatmap_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
     ax = fig.subplots()
     cmap = "viridis" if spec.length_goal == "max" else "viridis_r"  # bright is better on either env
     image = ax.imshow(np.ma.masked_invalid(iqm), cmap=cmap, origin="lower", aspect="auto",
-                      vmin=np.nanmin(iqm) if np.isfinite(iqm).any() else 0, vmax=np.nanmax(iqm) if np.isfinite(iqm).any() else 1)
+                      vmin=np.nanmin(iqm) if np.isfinite(iqm).any() else 0,
+                      vmax=np.nanmax(iqm) if np.isfinite(iqm).any() else 1)
     for name, (i, j) in where.items():
         s = scores.loc[name]
         text = "no score" if np.isnan(s["iqm"]) else f"{s['iqm']:.1f}\n[{s['iqm_low']:.0f}, {s['iqm_high']:.0f}]"
@@ -189,11 +192,13 @@ def heatmap_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
     if py in ys and px in xs:
         ax.add_patch(Rectangle((xs.index(px) - 0.45, ys.index(py) - 0.45), 0.9, 0.9, fill=False, ec="w",
                                ls="--", lw=1.4))
-        handles.append(Patch(fill=False, ec="0.4", ls="--", lw=1.4, label=f"preset ({sweep.spec.get('preset') or 'default'})"))
+        handles.append(Patch(fill=False, ec="0.4", ls="--", lw=1.4,
+                             label=f"preset ({sweep.spec.get('preset') or 'default'})"))
     ax.set_xticks(range(len(xs)), labels=xs)
     ax.set_yticks(range(len(ys)), labels=ys)
     ax.set(xlabel=key_x, ylabel=key_y)
-    ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: IQM of converged length [95% CI]\n(bright: better)", fontsize=9)
+    ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: IQM of converged length [95% CI]\n(bright: better)",
+                 fontsize=9)
     fig.colorbar(image, ax=ax, label="IQM of converged length (steps)")
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0, -0.14), ncol=2, fontsize=7, frameon=False)
     return fig
@@ -214,7 +219,8 @@ def top_curves_figure(sweep: Sweep, ranking: Ranking | None = None, top: int = T
         mark = " (chosen)" if cell == chosen else ""
         label = f"#{scores.loc[cell, 'rank']} {cell}{mark}: IQM {scores.loc[cell, 'iqm']:.1f}"
         series.append((label, results.load(sweep.cell_dir(cell))))
-    return curves_figure(series, band, f"{display_name(sweep.algo)} on {sweep.env}: top {len(series)} cells of the sweep")
+    return curves_figure(series, band,
+                         f"{display_name(sweep.algo)} on {sweep.env}: top {len(series)} cells of the sweep")
 
 
 def plot_sweep(path: str | PathLike, out_dir: str | PathLike, band: str = "std",

@@ -17,7 +17,8 @@ from gymlab.store import results
 def _reached(name: str, reached: dict, episodes: int) -> str:
     """"rf-ac: inside the CI from B = 1100, mean reaches it at B = 2400"."""
     inside, mean = reached["first_in_ci"], reached["first_mean_reaches"]
-    return (f"{name}: " + (f"inside the 95% CI first at B = {inside}" if inside else f"never inside the 95% CI within {episodes} episodes")
+    return (f"{name}: " + (f"inside the 95% CI first at B = {inside}" if inside
+                           else f"never inside the 95% CI within {episodes} episodes")
             + (f", mean at least as good first at B = {mean}" if mean else ", mean never as good"))
 
 
@@ -36,7 +37,8 @@ def budget_section(dirs: Sequence[str | PathLike], fig_dir: Path) -> tuple[list[
         stem = fig_dir / f"budget_{algo}_{env}"
         label = f"study ({ref.section})" if ref else "study"
         paths, curves = draw_budget(series, stem, ref.converged_mean if ref else None, label)
-        text = f"{group[0].name}: the study reports no number." if ref is None else f"{group[0].name}, study {ref.converged_mean}: "
+        text = (f"{group[0].name}: the study reports no number." if ref is None
+                else f"{group[0].name}, study {ref.converged_mean}: ")
         items = []
         for e, curve in zip(group, curves):
             reached = (budget_reached(curve, ref.converged_mean, stats.higher_is_better(e.env_spec))

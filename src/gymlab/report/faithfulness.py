@@ -158,8 +158,9 @@ def validation_blocks(validations: list[dict]) -> list[Block]:
                  "runs) · mean length over all episodes; two-sided Mann–Whitney p on each; \"agree\" when no "
                  "test (those two, episodes to solve, the CI of the difference) detects a difference at the 5% "
                  "level."),
-            Table(["experiment", "folder", "against", "episodes", "runs (gymlab / other)", "gymlab converged · all episodes",
-                   "other converged · all episodes", "p (converged)", "p (all episodes)", "verdict"], rows)]
+            Table(["experiment", "folder", "against", "episodes", "runs (gymlab / other)",
+                   "gymlab converged · all episodes", "other converged · all episodes", "p (converged)",
+                   "p (all episodes)", "verdict"], rows)]
 
 
 def faithfulness_section(path: str | Path) -> tuple[list[Block], dict]:

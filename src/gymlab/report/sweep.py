@@ -39,10 +39,12 @@ def ranking_rows(sweep: Sweep, ranking: Ranking) -> list[list[str]]:
 def _setup(sweep: Sweep) -> str:
     """One sentence on what was swept and how."""
     spec = sweep.spec
-    preset = ", ".join(f"{k}={value_label(sweep.preset_value(k))}" for k in sweep.keys if sweep.preset_value(k) is not None)
+    preset = ", ".join(f"{k}={value_label(sweep.preset_value(k))}" for k in sweep.keys
+                       if sweep.preset_value(k) is not None)
     return (f"{display_name(sweep.algo)} on {sweep.env}, preset {spec.get('preset') or 'default'}"
             + (f" ({preset})" if preset else "") + f": {spec.get('mode', 'grid')} over {', '.join(sweep.keys)}, "
-            f"{len(sweep.cells)} cells x {spec['runs']} runs x {spec['episodes']} episodes, seed {spec.get('seed', '?')}; "
+            f"{len(sweep.cells)} cells x {spec['runs']} runs x {spec['episodes']} episodes, "
+            f"seed {spec.get('seed', '?')}; "
             "every cell uses the same run keys (paired runs).")
 
 
@@ -87,7 +89,8 @@ def _preset_rank(sweep: Sweep, ranking: Ranking) -> str:
     preset = {k: value_label(sweep.preset_value(k)) for k in sweep.keys}
     for cell, values in sweep.cells.items():
         if all(value_label(values[k]) == preset[k] for k in sweep.keys):
-            return f" The preset's values ({cell}) rank #{int(ranking.scores.loc[cell, 'rank'])} of {len(ranking.scores)}."
+            return (f" The preset's values ({cell}) rank #{int(ranking.scores.loc[cell, 'rank'])} "
+                    f"of {len(ranking.scores)}.")
     return ""
 
 

@@ -40,6 +40,7 @@ from gymlab.stats.summary import (  # noqa: F401  (numpy-only parts, shared with
     trailing_means,
 )
 from gymlab.stats.summary import first_solved as first_solved_episode
+from gymlab.store.files import json_safe
 
 
 def _scipy_stats() -> Any:
@@ -174,21 +175,6 @@ def run_table(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW) -> pd.
     })
 
 
-def _jsonable(value: Any) -> Any:
-    """Plain Python types for JSON; NaN and inf become None."""
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple, np.ndarray, pd.Series)):
-        return [_jsonable(v) for v in list(value)]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
-
-
 def summarize(results: ResultsLike, window: int = WINDOW, confidence: float = CONFIDENCE) -> dict:
     """Headline numbers of one experiment, JSON-serialisable (NaN/inf as null); the runner computes the
     same from its arrays without pandas (`summary.summarize_records`)."""
@@ -222,11 +208,13 @@ def compare(a: ResultsLike, b: ResultsLike, window: int = WINDOW) -> dict:
         values = ets.to_numpy(dtype=float)
         return np.where(values > horizon, math.nan, values)
 
-    return _jsonable({
+    return json_safe({
         "env": env_a,
         "prob_improvement_converged": probability_of_improvement(
             ta["converged_length"].to_numpy(), tb["converged_length"].to_numpy(), higher_is_better(spec)
         ),
         "horizon": horizon,
-        "episodes_to_solve": compare_episodes_to_solve(censor(ta["episodes_to_solve"]), censor(tb["episodes_to_solve"])),
+        "episodes_to_solve": compare_episodes_to_solve(
+            censor(ta["episodes_to_solve"]), censor(tb["episodes_to_solve"])
+        ),
     })

@@ -115,11 +115,13 @@ def read_json_object(path: Path, what: str) -> dict[str, Any]:
 
 
 def json_safe(obj: Any) -> Any:
-    """Plain JSON types: numpy scalars unwrapped, non-finite floats as None."""
+    """Plain JSON types: numpy scalars unwrapped, arrays and Series as lists, non-finite floats as None."""
     if isinstance(obj, dict):
         return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray) or type(obj).__name__ == "Series":  # pandas not imported for this
+        return [json_safe(v) for v in list(obj)]
     if isinstance(obj, np.generic):
         obj = obj.item()
     if isinstance(obj, float) and not np.isfinite(obj):

@@ -29,7 +29,8 @@ def exclusive(folder: Path) -> Iterator[None]:
         holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
         os.close(fd)
         raise ExperimentError(
-            f"{folder} is being written by another gymlab process (pid {holder}); wait for it to end or choose another --out"
+            f"{folder} is being written by another gymlab process (pid {holder}); "
+            "wait for it to end or choose another --out"
         ) from None
     try:
         os.ftruncate(fd, 0)

@@ -79,7 +79,7 @@ def _cpu_model() -> str:
 
 def now() -> str:
     """The current UTC time, ISO 8601, to the second."""
-    return datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+    return datetime.datetime.now(datetime.UTC).replace(microsecond=0).isoformat()
 
 
 def experiment_metadata(exp_config: dict, status: str, state: Any, wall: float, compile_s: float) -> dict:

@@ -49,5 +49,6 @@ def _arrow_array(pa, values: np.ndarray):
     """A pyarrow array of the 1-D numeric or bool numpy array `values` (no nulls)."""
     values = np.ascontiguousarray(values)
     if values.dtype == np.bool_:  # arrow packs bools into bits, least significant first
-        return pa.Array.from_buffers(pa.bool_(), len(values), [None, pa.py_buffer(np.packbits(values, bitorder="little"))])
+        return pa.Array.from_buffers(pa.bool_(), len(values),
+                                     [None, pa.py_buffer(np.packbits(values, bitorder="little"))])
     return pa.Array.from_buffers(pa.from_numpy_dtype(values.dtype), len(values), [None, pa.py_buffer(values)])

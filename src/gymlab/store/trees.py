@@ -38,7 +38,8 @@ def restore_like(template: Any, flat: dict[str, np.ndarray], what: str) -> Any:
             raise ExperimentError(f"{what} lacks the array {name!r}")
         array, shape, dtype = flat[name], tuple(leaf.shape), np.dtype(leaf.dtype)
         if array.shape != shape or array.dtype != dtype:
-            raise ExperimentError(f"{what}: {name!r} is {array.dtype}{list(array.shape)}, expected {dtype}{list(shape)}")
+            raise ExperimentError(f"{what}: {name!r} is {array.dtype}{list(array.shape)}, "
+                                  f"expected {dtype}{list(shape)}")
         leaves.append(array)
     if len(flat) != len(leaves):
         extra = sorted(set(flat) - {"/".join(_key_name(k) for k in p) for p, _ in paths})

@@ -27,20 +27,20 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from gymlab.envs.specs import get_spec
-from gymlab.experiments import runner
-from gymlab.store import files as _io
-from gymlab.store import lock as _lock
 from gymlab.configs import algorithms
-from gymlab.store import records as records_mod
-from gymlab.store import results
-from gymlab.stats import core as stats
 from gymlab.configs import experiment as config_mod
 from gymlab.configs.experiment import ExperimentConfig, structure
-from gymlab.stats import sweep_scores as sweep_score
-from gymlab.sweeps import spec as spec_mod
+from gymlab.envs.specs import get_spec
 from gymlab.errors import ExperimentError
+from gymlab.experiments import runner
 from gymlab.experiments.progress import Say
+from gymlab.stats import core as stats
+from gymlab.stats import sweep_scores as sweep_score
+from gymlab.store import files as _io
+from gymlab.store import lock as _lock
+from gymlab.store import records as records_mod
+from gymlab.store import results
+from gymlab.sweeps import spec as spec_mod
 
 SPEC_FILE = "sweep.yaml"
 PHASE_DIRS = {"search": "cells", "confirm": "confirm"}
@@ -111,7 +111,8 @@ def _check_folder(out: Path, spec: dict[str, Any]) -> str:
         raise ExperimentError(f"{out} exists and is not a gymlab sweep folder; refusing to write into it")
     differ = config_mod.config_differences(config_mod.load_yaml_config(saved_path), spec)
     if differ:
-        raise ExperimentError(f"{out} holds a different sweep (differs in {', '.join(differ[:5])}); choose another --out")
+        raise ExperimentError(f"{out} holds a different sweep (differs in {', '.join(differ[:5])}); "
+                              "choose another --out")
     return "same"
 
 

@@ -148,7 +148,8 @@ def _grid_groups(grid: dict[str, list[Any]], hints: dict[str, Any]) -> list[tupl
         names = [_agent_key(k.strip(), hints) for k in str(joined).split(",")] if all(
             k.strip() for k in str(joined).split(",")) else None
         if names is None:
-            raise ExperimentError(f"--grid {joined}=: a tie names keys joined by single commas, e.g. lr_policy,lr_value")
+            raise ExperimentError(f"--grid {joined}=: a tie names keys joined by single commas, "
+                                  "e.g. lr_policy,lr_value")
         again = sorted(set(names) & seen) or sorted({k for k in names if names.count(k) > 1})
         if again:
             raise ExperimentError(f"--grid names {again[0]!r} twice")
@@ -209,7 +210,8 @@ def _agent_key(key: str, hints: dict[str, Any]) -> str:
     """`key` as an agent field name; experiment keys (runs, episodes, ...) cannot be swept."""
     canonical = config_mod.canonical_key(key, list(hints))
     if not canonical.startswith("agent."):
-        raise ExperimentError(f"{key!r} cannot be swept; sweep agent hyperparameters (runs/episodes/seed are per sweep)")
+        raise ExperimentError(f"{key!r} cannot be swept; sweep agent hyperparameters "
+                              "(runs/episodes/seed are per sweep)")
     return canonical.removeprefix("agent.")
 
 
@@ -224,14 +226,16 @@ def _parse_distribution(key: str, text: str, hints: dict[str, Any]) -> tuple:
     kind, _, rest = text.partition(":")
     name = key.removeprefix("agent.")
     if kind not in DISTRIBUTIONS:
-        raise ExperimentError(f"--space {key}: unknown distribution {kind!r}; use log:LO:HI, uniform:LO:HI or choice:A,B")
+        raise ExperimentError(f"--space {key}: unknown distribution {kind!r}; "
+                              "use log:LO:HI, uniform:LO:HI or choice:A,B")
     if kind == "choice":
         values = [v.strip() for v in rest.split(",") if v.strip()]
         if not values:
             raise ExperimentError(f"--space {key}=choice: lists no values")
         return ("choice", _distinct(key, [_coerce(name, v, hints) for v in values]))
     if hints[name] is not float:
-        raise ExperimentError(f"{name} is structural ({_type_name(hints[name])}); it takes choice:A,B or a grid, not {kind}")
+        raise ExperimentError(f"{name} is structural ({_type_name(hints[name])}); "
+                              f"it takes choice:A,B or a grid, not {kind}")
     parts = rest.split(":")
     if len(parts) != 2:
         raise ExperimentError(f"--space {key}={text}: expected {kind}:LO:HI")

@@ -1,4 +1,5 @@
-"""The study's reproduction workflow (the `gymlab reproduce` command: cli/reproduce.py): four experiments, the ablation that explains them, figures and report.
+"""The study's reproduction workflow (the `gymlab reproduce` command: cli/reproduce.py): four experiments, \
+the ablation that explains them, figures and report.
 
 Layout of the output folder::
 
@@ -24,11 +25,11 @@ from typing import Any
 
 from gymlab.configs import experiment as config_mod
 from gymlab.configs.experiment import ExperimentConfig
+from gymlab.experiments.runner import run_experiment
 from gymlab.faithfulness import record as faithfulness_mod
+from gymlab.report.build import write_report
 from gymlab.sweeps import run as sweep_mod
 from gymlab.sweeps import spec as sweep_spec
-from gymlab.experiments.runner import run_experiment
-from gymlab.report.build import write_report
 
 
 @dataclasses.dataclass(frozen=True)

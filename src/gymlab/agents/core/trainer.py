@@ -93,7 +93,8 @@ def algorithm_module(config_cls, trainer_cls):
         if not isinstance(config, config_cls):
             raise TypeError(f"expected {config_cls.__qualname__}, got {type(config).__qualname__}")
         if env_id.startswith("gymnasium:"):  # routed by agents.get(...).make_trainer (agents/registry.py)
-            raise ValueError(f"{env_id} steps in a host loop: make its trainer with gymlab.agents.get(...).make_trainer")
+            raise ValueError(f"{env_id} steps in a host loop: "
+                             "make its trainer with gymlab.agents.get(...).make_trainer")
         return trainer_cls(config, env_id)
 
     def make_train(config, env_id: str, num_episodes: int):

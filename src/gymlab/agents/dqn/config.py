@@ -19,24 +19,35 @@ class Config:
     batch_size: int = fields.hp(128, "transitions per sampled mini-batch; one gradient step per env step")
     memory_size: int = fields.hp(10_000, "capacity of the circular replay memory")
     sample_replacement: bool = fields.hp(
-        False, "draw the mini-batch with replacement; False: without, as the tutorial's random.sample(memory, batch_size)"
+        False, "draw the mini-batch with replacement; False: without, as the tutorial's "
+        "random.sample(memory, batch_size)"
     )
     learning_starts: int = fields.hp(0, "no updates before the memory holds max(batch_size, this) transitions")
     tau: float = fields.traced(0.005, "soft target update rate in (0, 1]: theta' <- tau theta + (1 - tau) theta'")
-    target_update_every: int = fields.hp(1, "env steps between target updates (1 with tau < 1: soft; N with tau 1: hard)")
+    target_update_every: int = fields.hp(
+        1, "env steps between target updates (1 with tau < 1: soft; N with tau 1: hard)"
+    )
     eps_start: float = fields.traced(0.9, "initial exploration rate epsilon")
     eps_end: float = fields.traced(0.05, "final exploration rate")
-    eps_schedule: str = fields.hp("exponential", "exponential: eps_start * eps_decay^step floored at eps_end; or linear")
+    eps_schedule: str = fields.hp(
+        "exponential", "exponential: eps_start * eps_decay^step floored at eps_end; or linear"
+    )
     eps_decay: float = fields.traced(0.999, "per-env-step factor of the exponential schedule, in (0, 1]")
     eps_linear_steps: int = fields.hp(10_000, "env steps of the linear schedule from eps_start to eps_end")
     loss: str = fields.hp("huber", "TD loss: huber (PyTorch SmoothL1Loss, beta 1) or mse")
     optimizer: str = fields.hp("adamw", "optimizer, computed as torch.optim does: adamw (AdamW), adam or sgd")
-    amsgrad: bool = fields.hp(True, "AMSGrad variant of adam/adamw (torch's: max of the raw second moment), as the tutorial")
-    weight_decay: float = fields.traced(0.01, "weight decay as torch.optim applies it: adamw decoupled (AdamW's default 0.01), "
-                                    "adam and sgd as L2 on the gradient")
+    amsgrad: bool = fields.hp(
+        True, "AMSGrad variant of adam/adamw (torch's: max of the raw second moment), as the tutorial"
+    )
+    weight_decay: float = fields.traced(
+        0.01, "weight decay as torch.optim applies it: adamw decoupled (AdamW's default 0.01), "
+        "adam and sgd as L2 on the gradient"
+    )
     grad_clip: str = fields.hp("value", "gradient clipping: value (per element, the tutorial's), norm (global) or none")
     grad_clip_max: float = fields.traced(100.0, "bound of the gradient clipping")
-    double_q: bool = fields.hp(False, "Double DQN (van Hasselt 2016): the online net picks a', the target net values it")
+    double_q: bool = fields.hp(
+        False, "Double DQN (van Hasselt 2016): the online net picks a', the target net values it"
+    )
     bootstrap_on_truncation: bool = fields.hp(
         True, "bootstrap from Q(s') at time-limit truncation (only true termination stops it); False: stop at both"
     )

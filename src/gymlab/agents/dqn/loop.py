@@ -106,7 +106,6 @@ class DQNTrainer(base.Trainer):
     def learn_and_record(self, carry, k_learn, reward, done, q_sa):
         """The rest of a loop iteration after the transition is stored (shared with the host loop): one
         update once the memory is large enough, the episode's running sums; returns (carry, row)."""
-        c = self.config
         learning = carry["memory"]["size"] >= self.learn_from
         # Only the networks go through the cond, so the memory is never copied between branches.
         nets = {k: carry[k] for k in ("online", "target", "opt_state")}
@@ -204,8 +203,8 @@ class DQNTrainer(base.Trainer):
         """The optimizer with the numeric values `hp` (traced inside the loop: data, not constants)."""
         c = self.config
         return base.make_optimizer(
-            c.optimizer, hp["lr"], lr_end=hp["lr_end"], lr_decay_updates=c.lr_decay_updates, amsgrad=c.amsgrad, weight_decay=hp["weight_decay"], clip=c.grad_clip,
-            clip_max=hp["grad_clip_max"],
+            c.optimizer, hp["lr"], lr_end=hp["lr_end"], lr_decay_updates=c.lr_decay_updates, amsgrad=c.amsgrad,
+            weight_decay=hp["weight_decay"], clip=c.grad_clip, clip_max=hp["grad_clip_max"],
         )
 
     def hp_values(self, config=None):

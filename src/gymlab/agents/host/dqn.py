@@ -17,8 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-from gymlab.agents.core import records as common
 from gymlab.agents.core import networks
+from gymlab.agents.core import records as common
 from gymlab.agents.host.batch import HostLoop, unpad
 
 

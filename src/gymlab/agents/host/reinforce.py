@@ -14,8 +14,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gymlab.agents.core import records as common
 from gymlab.agents.core import networks
+from gymlab.agents.core import records as common
 from gymlab.agents.host.batch import HostLoop, unpad
 
 

@@ -26,9 +26,9 @@ import jax.numpy as jnp
 
 from gymlab.agents.core import trainer as base
 from gymlab.agents.dqn import loop as dqn
+from gymlab.agents.host.batch import key_to_seed, seed_to_key  # noqa: F401  (re-exported)
 from gymlab.agents.reinforce import loop as reinforce
 from gymlab.envs.specs import GYMNASIUM_PREFIX, get_spec, is_gymnasium, preset_env  # noqa: F401
-from gymlab.agents.host.batch import key_to_seed, seed_to_key  # noqa: F401  (re-exported)
 from gymlab.errors import GymlabError
 
 SUPPORTED = "a Box observation of rank 1 (flatten images first) and a Discrete action space"

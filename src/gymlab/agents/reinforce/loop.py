@@ -21,7 +21,6 @@ from gymlab.agents.core import trainer as base
 from gymlab.agents.reinforce import losses
 from gymlab.agents.reinforce.config import Config
 
-
 ROLLOUT_CHUNK = 25  # env steps per scan in the rollout's while_loop (divides 200 and 500)
 
 
