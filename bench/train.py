@@ -29,7 +29,7 @@ import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
 from gymlab import agents  # noqa: E402
-from gymlab.agents.core import batch
+from gymlab.agents.core import batch, networks
 from gymlab.agents.dqn import loop as dqn  # noqa: E402
 from gymlab.configs import presets  # noqa: E402
 from gymlab.envs import specs  # noqa: E402
@@ -133,7 +133,7 @@ def reinforce_reference(episodes: int = 30, env_id: str = "CartPole-v0") -> floa
     @jax.jit
     def act(policy, obs, state, key):
         k_act, k_env = jax.random.split(key)
-        action = jax.random.categorical(k_act, agents.networks.mlp_apply(policy, obs)).astype(jnp.int32)
+        action = jax.random.categorical(k_act, networks.mlp_apply(policy, obs)).astype(jnp.int32)
         nobs, nstate, reward, term, trunc, _ = env.step_env(k_env, state, action, params)
         return action, nobs, nstate, reward, term | trunc
 

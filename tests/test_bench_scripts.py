@@ -22,6 +22,7 @@ CASES = {  # floor.py, reinforce_steps.py and small_experiment.py run through li
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_bench_script_runs(name):
     args, expected = CASES[name]

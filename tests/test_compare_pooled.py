@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import scipy.stats
 
 from gymlab.configs import experiment as config
@@ -17,6 +18,7 @@ from gymlab.store import results
 SCRIPT = Path(__file__).resolve().parents[1] / "examples" / "compare_pooled.py"
 
 
+@pytest.mark.slow
 def test_pooled_sides_are_compared_over_all_their_runs(tmp_path):
     folders = []
     for seed in (0, 1, 2):

@@ -66,6 +66,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_stable_baselines3_sees_exactly_gymnasiums_episodes():
     pytest.importorskip("stable_baselines3")
     got = fresh("STEPS = 2000\n" + SB3, timeout=300)

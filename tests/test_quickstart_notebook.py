@@ -6,6 +6,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import nbformat
+import pytest
 
 NOTEBOOK = Path(__file__).parent.parent / "examples" / "quickstart.ipynb"
 
@@ -20,6 +21,7 @@ def test_the_notebook_is_committed_without_outputs():
     assert code_cells(nb) and all(c.outputs == [] and c.execution_count is None for c in code_cells(nb))
 
 
+@pytest.mark.slow
 def test_the_notebook_runs_at_a_small_scale(tmp_path, monkeypatch):
     from nbclient import NotebookClient
 

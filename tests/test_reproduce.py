@@ -19,6 +19,8 @@ from gymlab.workflows.reproduce import ABLATION_PLAN, SEARCH_PLAN, STUDY_PLAN
 sys.path.insert(0, str(Path(__file__).parent / "experiments"))
 from exp_helpers import assert_events_match_records, assert_same_results  # noqa: E402
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 STUDY_NUMBERS = ("197.564", "93.395", "198.7285", "95.1725")
 
 

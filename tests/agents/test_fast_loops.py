@@ -35,6 +35,7 @@ def test_returns_while_loop_equals_reverse_scan():
                               reference_loops.scan_returns(r, mask, gamma))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id,episodes", [("CartPole-v0", 12), ("Acrobot-v1", 4)])
 def test_reinforce_while_loop_equals_fixed_scan_batched_and_resumed(env_id, episodes):
     cfg = presets.get_preset("reinforce", env_id, "study")
@@ -52,6 +53,7 @@ def test_reinforce_while_loop_equals_fixed_scan_batched_and_resumed(env_id, epis
     _assert_same_bits((rest, jax.tree.map(lambda a, b: jnp.concatenate([a, b], 1), first, second)), want)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id,episodes", [("CartPole-v0", 15), ("Acrobot-v1", 1)])
 def test_dqn_loop_equals_reference_loop(env_id, episodes):
     """A few hundred steps (Acrobot: a truncated 500-step episode) of 3 runs, then NaN params."""

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from gymlab import agents
+from gymlab.agents.core import networks
 from gymlab.agents.reinforce import loop as reinforce
 
 
@@ -15,6 +16,7 @@ def trainer():
                                   "CartPole-v0")
 
 
+@pytest.mark.slow
 def test_rollout_scan_equals_python_loop(trainer):
     carry = trainer.init(agents.run_key(0, 0))
     key = jax.random.PRNGKey(5)
@@ -25,7 +27,7 @@ def test_rollout_scan_equals_python_loop(trainer):
     rows = []
     for k in jax.random.split(k_steps, trainer.max_steps):
         k_act, k_env = jax.random.split(k)
-        action = jax.random.categorical(k_act, agents.networks.mlp_apply(carry["policy"], obs))
+        action = jax.random.categorical(k_act, networks.mlp_apply(carry["policy"], obs))
         next_obs, state, reward, term, trunc, _ = env.step_env(k_env, state, action, params)
         rows.append((obs, action, reward))
         obs = next_obs
@@ -47,7 +49,7 @@ def _python_loop_gradients(trainer, policy, value, obs, action, reward, n):
     for t in reversed(range(n)):
         g = float(reward[t]) + gamma * g
         returns[t] = g
-    apply = agents.networks.mlp_apply
+    apply = networks.mlp_apply
     gp = jax.tree.map(jnp.zeros_like, policy)
     gv = jax.tree.map(jnp.zeros_like, value)
     for t in range(n):
@@ -59,6 +61,7 @@ def _python_loop_gradients(trainer, policy, value, obs, action, reward, n):
     return gp, gv
 
 
+@pytest.mark.slow
 def test_episode_update_equals_python_loop_and_ignores_padding(trainer):
     carry = trainer.init(agents.run_key(0, 1))
     traj = jax.jit(trainer.rollout)(carry["policy"], jax.random.PRNGKey(2))

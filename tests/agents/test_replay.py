@@ -126,6 +126,7 @@ def test_the_study_samples_as_the_tutorial():
     assert "random.sample" in sources["sample_replacement"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [1, 2, 3, 7, 128, 255, 256, 1000, 9_999, 10_000, 65_535, 65_536, 65_537, 100_000,
                                12_345_678, 2**30, 2**31 - 1])
 def test_randint_below_draws_the_bits_of_jax_randint(n):

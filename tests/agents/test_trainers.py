@@ -35,6 +35,7 @@ def _equal(a, b):
     return all(np.array_equal(x, y, equal_nan=True) for x, y in zip(jax.tree.leaves(a), jax.tree.leaves(b)))
 
 
+@pytest.mark.slow
 def test_records_follow_the_contract(trainer):
     carry, rec = trainer.run_episodes(trainer.init(agents.run_key(0, 0)), 12)
     expected = {"length": "int32", "return": "float32", "cum_steps": "int32", "loss": "float32",
@@ -55,6 +56,7 @@ def test_records_follow_the_contract(trainer):
         assert np.isfinite(rec["loss"]).all()
 
 
+@pytest.mark.slow
 def test_non_finite_parameters_are_flagged_and_stay_flagged(trainer):
     carry = trainer.init(agents.run_key(0, 0))
     name = "policy" if isinstance(trainer, reinforce.ReinforceTrainer) else "online"
@@ -83,6 +85,7 @@ def test_runs_are_independent(trainer):
     assert not np.array_equal(ra["length"], rb["length"])
 
 
+@pytest.mark.slow
 def test_same_run_same_bits_in_any_batch(trainer):
     # 4 runs over 2 devices; 1, 3 and 20 runs are padded (under vmap: to whole groups per device, so
     # 20 runs are 2 groups per device where 1, 3 and 4 runs are one)
@@ -104,6 +107,7 @@ def test_same_run_same_bits_in_any_batch(trainer):
             np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_make_train_and_greedy_action(trainer):
     algo = agents.get("dqn" if isinstance(trainer, dqn.DQNTrainer) else "reinforce")
     params, rec = algo.make_train(trainer.config, ENV, 4)(agents.run_key(0, 0))
@@ -114,6 +118,7 @@ def test_make_train_and_greedy_action(trainer):
     assert trainer.greedy_action(params, obs[0]).shape == ()
 
 
+@pytest.mark.slow
 def test_reinforce_acrobot_run_has_the_same_bits_with_5_or_20_runs():
     # Acrobot's 6-wide input is where vmaps of different widths rounded differently (before fixed groups)
     from gymlab.configs.presets import get_preset

@@ -187,6 +187,7 @@ def test_jax_env_matches_one_step_from_synced_states(env_id, policies, episodes)
     np.testing.assert_array_equal(np.asarray(reward)[clear], expected_reward[clear])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id, policies", CASES, ids=[c[0] for c in CASES])
 def test_jax_env_matches_whole_episodes_in_float64(env_id, policies, episodes):
     env, params = envs.make(env_id)

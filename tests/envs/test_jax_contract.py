@@ -50,6 +50,7 @@ def test_make_rejects_unknown_ids_and_fields():
         envs.make("CartPole-v0", no_such_field=1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_jit_vmap_scan_and_autoreset_final_obs(env_id):
     env, params = envs.make(env_id)
@@ -75,6 +76,7 @@ def test_jit_vmap_scan_and_autoreset_final_obs(env_id):
     assert not np.array_equal(prev[done], np.asarray(final)[done])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id, limit", [("CartPole-v0", 200), ("CartPole-v1", 500)])
 def test_truncation_at_exactly_the_time_limit(env_id, limit):
     env, params = envs.make(env_id)

@@ -15,6 +15,8 @@ import typer
 
 from gymlab.cli import _common, app
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 COMMANDS = ["evaluate", "export", "faithfulness", "plot", "presets", "render", "report", "reproduce", "sweep",
             "train", "validate"]
 

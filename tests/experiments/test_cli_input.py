@@ -53,6 +53,7 @@ def finished(cli, fake, tmp_path):
     return out, snapshot(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("args", "fragment"), [
     (["dqn", "CartPole-v0", "--seed", "99999999999999999999"], "seed must be <= 2**63 - 1"),
     (["dqn", "CartPole-v0", "--set", "lr=inf"], "lr must be a finite number"),

@@ -23,6 +23,7 @@ def run(cfg, out, **kwargs):
     return run_experiment(cfg, out, progress=False, quiet=True, **kwargs)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("first, then", [(9, 15), (10, 17), (10, 11), (2, 7)],
                          ids=["boundary-to-boundary", "short-chunk-to-short", "short-chunk-in-chunk", "one-chunk"])
 def test_continuing_equals_the_larger_budget_from_the_start(fake, tmp_path, first, then):
@@ -87,6 +88,7 @@ def test_a_folder_without_continuation_state_is_a_one_line_error(fake, tmp_path)
     assert "\n" not in str(info.value) and snapshot(out) == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["reinforce", "dqn"])
 def test_real_algorithms_continue_bit_identically(tmp_path, algo):
     """5 episodes (a short last chunk of 1) continued to 8 equal 8 from the start, records and params."""

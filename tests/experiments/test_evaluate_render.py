@@ -13,6 +13,8 @@ import pytest
 from gymlab.evaluation.evaluate import evaluate
 from gymlab.store import results
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 COLUMNS = ["run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite"]
 HAS_RENDER = all(importlib.util.find_spec(m) for m in ("imageio", "pygame"))
 

@@ -14,6 +14,8 @@ from pathlib import Path
 import pytest
 from exp_helpers import assert_same_results
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 HERE = Path(__file__).parent
 
 ARGS = ["train", "reinforce", "CartPole-v0", "--runs", "2", "--episodes", "12", "--set", "chunk_episodes=2", "--quiet"]

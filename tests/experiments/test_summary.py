@@ -125,6 +125,7 @@ def test_a_real_train_writes_the_summary_of_its_records(trained_dir):
     same_summary(on_disk, json.loads(json.dumps(scipy_reference(res.config, res.records))))
 
 
+@pytest.mark.slow
 def test_train_imports_neither_pandas_nor_scipy(tmp_path):
     code = (
         "import sys, json\n"

@@ -71,6 +71,7 @@ def _exp(episodes=4, chunk=2):
     return cfg.replace(env="gymnasium:CartPole-v0")
 
 
+@pytest.mark.slow
 def test_the_runner_trains_resumes_bit_identically_and_writes_the_usual_folder(tmp_path, monkeypatch):
     runner.run_experiment(_exp(), tmp_path / "whole", progress=False, quiet=True)
     # interrupt after the first chunk, then resume with the same command
@@ -101,6 +102,7 @@ def test_the_runner_trains_resumes_bit_identically_and_writes_the_usual_folder(t
     assert summary["env"] == "gymnasium:CartPole-v0"
 
 
+@pytest.mark.slow
 def test_validate_reports_both_sides_and_the_speed_ratio(tmp_path):
     report = validate.validate("reinforce", "CartPole-v0", runs=2, episodes=3, chunk_episodes=3, out=tmp_path)
     saved = json.loads((tmp_path / "validation.json").read_text())
@@ -112,6 +114,7 @@ def test_validate_reports_both_sides_and_the_speed_ratio(tmp_path):
     assert "gymlab validate reinforce --env CartPole-v0" in saved["command"]
 
 
+@pytest.mark.slow
 def test_evaluate_and_render_a_gymnasium_folder(tmp_path):
     from gymlab.evaluation import evaluate, render
 

@@ -21,6 +21,7 @@ CONFIGS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algo", ["reinforce", "dqn"])
 def test_same_records_and_parameters_as_the_compiled_path(algo):
     cfg, run_keys = CONFIGS[algo], keys(0, 1, 2)
@@ -40,6 +41,7 @@ def test_same_records_and_parameters_as_the_compiled_path(algo):
         assert int(c_carry["memory"]["size"][0]) == int(c_rec["cum_steps"][0, -1])
 
 
+@pytest.mark.slow
 def test_dqn_time_limit_truncation_is_stored_as_the_compiled_path_stores_it():
     # CartPole-v0 with a 12-step limit: most episodes end by truncation, which must not stop bootstrapping
     name = "hostloop-test/JaxCartPoleShort-v0"

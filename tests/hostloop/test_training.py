@@ -27,6 +27,7 @@ def _through_a_checkpoint(carry, path):
     return jax.tree.map(jnp.asarray, _trees.restore_like(carry, _io.read_arrays(path)[0], str(path)))
 
 
+@pytest.mark.slow
 def test_chunks_and_a_saved_carry_resume_bit_identically(host, tmp_path):
     whole, rec = host.run_episodes(host.init(keys(0, 1)), 6)
     part, first = host.run_episodes(host.init(keys(0, 1)), 2)
@@ -36,6 +37,7 @@ def test_chunks_and_a_saved_carry_resume_bit_identically(host, tmp_path):
         np.testing.assert_array_equal(rec[k], np.concatenate([first[k], second[k]], axis=1), err_msg=k)
 
 
+@pytest.mark.slow
 def test_runs_are_seeded_and_independent_of_the_batch(host):
     _, three = host.run_episodes(host.init(keys(0, 1, 2)), 3)
     _, alone = host.run_episodes(host.init(keys(2)), 3)
@@ -57,6 +59,7 @@ def test_records_follow_the_contract(host):
     assert int(host.trainer.greedy_action(one, obs)) in (0, 1)
 
 
+@pytest.mark.slow
 def test_single_run_api_matches_the_batch(host):
     t = host.trainer
     carry, rec = t.run_episodes(t.init(agents.run_key(0, 1)), 2)
@@ -64,6 +67,7 @@ def test_single_run_api_matches_the_batch(host):
     np.testing.assert_array_equal(rec["length"], batch_rec["length"][0])
 
 
+@pytest.mark.slow
 def test_reinforce_learns_gymnasium_cartpole():
     cfg = agents.get("reinforce").Config()
     host = hostloop.make_trainer(cfg, ENV).batched()

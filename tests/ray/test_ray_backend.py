@@ -22,6 +22,8 @@ from ray_helpers import (
     shared_report,
 )
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 TRAIN_RF = ["train", "reinforce", "CartPole-v0", "--runs", "20", "--episodes", "6", "--set", "chunk_episodes=2",
             "--quiet"]
 TRAIN_DQN = ["train", "dqn", "CartPole-v0", "--runs", "4", "--episodes", "60", "--set", "chunk_episodes=3", "--quiet"]

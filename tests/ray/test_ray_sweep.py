@@ -24,6 +24,8 @@ from ray_helpers import (
     sweep_args,
 )
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 
 def cell_names(name: str) -> list[str]:
     (key, values), = SWEEPS[name][1].items()

@@ -17,6 +17,7 @@ from gymlab.reference import dqn as ref_dqn
 CASES = parity.dqn_cases()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[f"{c.env_id}-{c.label}" for c in CASES])
 def test_update_matches_the_tutorial(case, request):
     if case.note:

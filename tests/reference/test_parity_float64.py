@@ -38,6 +38,7 @@ def dqn_config(env_id: str, **fields):
     return config
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", ["CartPole-v0", "Acrobot-v1"])
 @pytest.mark.parametrize("amsgrad", [True, False])
 @pytest.mark.parametrize("clip,clip_max", parity.CLIPS)
@@ -48,6 +49,7 @@ def test_dqn_update_matches_the_tutorial_at_batch_128(env_id, amsgrad, clip, cli
     assert diff["online"] <= TOL and diff["target"] <= TOL, diff
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id,reward", [("CartPole-v0", 1.0), ("Acrobot-v1", -1.0)])
 @pytest.mark.parametrize("optimizer,lr", [("adam", None), ("sgd", 1e-5)])
 def test_reinforce_update_matches_on_full_length_episodes(env_id, reward, optimizer, lr):
@@ -69,6 +71,7 @@ def optax_amsgrad_optimizer(name, lr, *, amsgrad=False, weight_decay=0.0, clip="
     return optax.chain(*steps, optax.scale(-lr))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", ["CartPole-v0", "Acrobot-v1"])
 def test_the_batch_128_case_detects_optax_amsgrad(env_id, monkeypatch):
     """The case above fails on 0.1.0's optimizer: its parameters part from torch's by far more than TOL."""

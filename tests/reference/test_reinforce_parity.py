@@ -14,6 +14,7 @@ from gymlab.reference import reinforce as ref_reinforce
 CASES = parity.reinforce_cases()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[f"{c.env_id}-{c.label}" for c in CASES])
 def test_update_matches_the_reference(case):
     diff = parity.reinforce_parity(case.config, case.env_id, case.reward)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pandas as pd
+import pytest
 from typer.testing import CliRunner
 
 from gymlab.cli import app
@@ -13,6 +14,7 @@ from gymlab.faithfulness import reference_runs, validate
 from gymlab.store import results
 
 
+@pytest.mark.slow
 def test_validate_writes_a_results_folder_and_the_verdict(tmp_path):
     report = validate.validate("dqn", "CartPole-v0", runs=2, episodes=3, chunk_episodes=3, out=tmp_path,
                                reference="pytorch", reference_runs=3, workers=2)
@@ -31,6 +33,7 @@ def test_validate_writes_a_results_folder_and_the_verdict(tmp_path):
     assert ref.metadata["status"] == "complete" and len(ref.metadata["reference"]["run_seconds"]) == 3
 
 
+@pytest.mark.slow
 def test_finished_reference_runs_are_reused_and_a_rerun_is_the_same(tmp_path):
     _, cfg = validate.side_configs("reinforce", "CartPole-v0", "study", 2, 4, 0, 4, "pytorch", 2)
     out = reference_runs.run_reference(cfg, tmp_path / "ref", workers=1)

@@ -20,6 +20,7 @@ def invoke(app, *args):
     return CliRunner().invoke(app, [str(a) for a in args])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", ["plot", "report"])
 def test_good_folders(app, folders, tmp_path, command):
     dirs = [folders[("dqn", "Acrobot-v1")], folders[("reinforce", "Acrobot-v1")]]

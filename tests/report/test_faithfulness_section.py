@@ -19,6 +19,8 @@ from gymlab.report.build import write_report
 from gymlab.report.render import number
 from gymlab.store import files as _io
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 HAS_TORCH = importlib.util.find_spec("torch") is not None
 
 

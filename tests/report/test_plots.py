@@ -18,6 +18,7 @@ def test_one_folder_gives_one_figure_as_png_and_pdf(folders, tmp_path):
     assert paths[0].read_bytes()[:4] == PNG_MAGIC and paths[1].read_bytes()[:4] == PDF_MAGIC
 
 
+@pytest.mark.slow
 def test_several_folders_add_one_comparison_per_env(folders, tmp_path):
     paths = plot_folders(list(folders.values()), tmp_path / "out", band="se")
     names = {p.stem for p in paths}

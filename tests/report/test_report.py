@@ -12,6 +12,8 @@ import pytest
 from gymlab.report.build import study_verdict, write_report
 from gymlab.report.study import RESULTS
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 
 @pytest.fixture(scope="module")
 def report(folders, tmp_path_factory):

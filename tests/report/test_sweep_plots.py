@@ -38,6 +38,7 @@ def test_rates_are_on_a_log_axis(key, values, log):
     assert is_rate(key, values) is log
 
 
+@pytest.mark.slow
 def test_sensitivity_draws_iqm_runs_and_the_marks(lr_sweep):
     sweep = load_sweep(lr_sweep)
     ax = sensitivity_figure(sweep, "lr").axes[0]
@@ -101,6 +102,7 @@ def test_top_curves_read_the_cells_records(lr_sweep):
     np.testing.assert_allclose(curves[0].get_ydata(), records.groupby("episode")["length"].mean())
 
 
+@pytest.mark.slow
 def test_plot_sweep_writes_every_figure(lr_sweep, grid_sweep, tmp_path):
     lr = plot_sweep(lr_sweep, tmp_path)
     grid = plot_sweep(grid_sweep, tmp_path)
@@ -112,6 +114,7 @@ def test_plot_sweep_writes_every_figure(lr_sweep, grid_sweep, tmp_path):
     assert (tmp_path / "sweep_grid_heatmap.png").is_file()
 
 
+@pytest.mark.slow
 def test_a_random_search_draws_points_with_error_bars_and_no_heatmap(grid_sweep, tmp_path):
     sweep = load_sweep(grid_sweep)
     random = dataclasses.replace(sweep, spec={**sweep.spec, "mode": "random"})

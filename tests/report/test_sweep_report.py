@@ -56,6 +56,7 @@ def table_rows(md: str) -> list[list[str]]:
             if line.startswith("| ") and "lr=" in line]
 
 
+@pytest.mark.slow
 def test_the_ranking_table_shows_the_numbers_the_sweep_wrote_best_first(lr_report, lr_sweep):
     md, _, summary, _ = lr_report
     ranking, scores = written(lr_sweep), hand_scores(lr_sweep)
@@ -101,6 +102,7 @@ def test_report_embeds_the_sweep_figures(lr_report):
     assert page.count("data:image/png;base64,") == 2 and "<table>" in page
 
 
+@pytest.mark.slow
 def test_without_a_confirm_phase_the_winners_curse_is_named(grid_sweep, tmp_path):
     md = write_report([grid_sweep], tmp_path)[0].read_text()
     assert "No confirm phase ran" in md and "winner's curse" in md
@@ -127,6 +129,7 @@ def test_the_numbers_are_ranking_jsons_even_where_they_differ_from_sweep_parquet
     assert "P(improvement) over the runner-up lr=0.001: 0.61 [0.40, 0.80]" in md and "Its CI contains 0.5" in md
 
 
+@pytest.mark.slow
 def test_without_ranking_json_the_sweeps_own_scorer_computes_it(lr_sweep, tmp_path):
     from gymlab.stats.sweep_scores import read_ranking
     from gymlab.store.sweep_folder import load_sweep
@@ -140,6 +143,7 @@ def test_without_ranking_json_the_sweeps_own_scorer_computes_it(lr_sweep, tmp_pa
     assert md.replace("sweep.parquet", "ranking.json").replace("unranked", "lr") == want
 
 
+@pytest.mark.slow
 def test_a_sweep_beside_results_folders_adds_its_section(folders, lr_sweep, tmp_path):
     md = write_report([folders[("dqn", "CartPole-v0")], lr_sweep], tmp_path)[0].read_text()
     assert md.startswith("# gymlab reproduction report") and "## Sweep: DQN on CartPole-v0 (lr)" in md
@@ -153,6 +157,7 @@ def app():
     return app
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command, made", [("report", "report.html"), ("plot", "sweep_lr_sensitivity_lr.png")])
 def test_cli_on_a_sweep_folder(app, lr_sweep, tmp_path, command, made):
     res = CliRunner().invoke(app, [command, str(lr_sweep), "--out", str(tmp_path / "out")])
@@ -233,6 +238,7 @@ def test_the_gymlab_command_itself_exits_2(lr_sweep, tmp_path):
     assert exit_.value.code == 2
 
 
+@pytest.mark.slow
 def test_sweep_report_reads_saved_results_only(lr_sweep, tmp_path):
     """In a fresh interpreter, a sweep report and a budget section import no agent or training code."""
     code = ("import sys; from gymlab.report.build import write_report; "

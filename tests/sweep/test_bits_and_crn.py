@@ -13,6 +13,8 @@ from gymlab.experiments import runner
 from gymlab.store import results
 from gymlab.sweeps import run as sweep
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 CASES = {
     "dqn": ("lr", ["1e-3", "3e-4"], DQN_SETS),
     "reinforce": ("lr_policy", ["1e-3", "4e-3"], RF_SETS),

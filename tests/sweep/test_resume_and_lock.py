@@ -14,6 +14,8 @@ from sweep_helpers import RF_SETS, gymlab_proc, sets
 from gymlab.configs.experiment import parse_set
 from gymlab.sweeps import run as sweep
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 GRID = ["--grid", "lr_policy=1e-3,3e-3"]
 ARGS = ["sweep", "reinforce", "CartPole-v0", *GRID, "--runs", "2", "--episodes", "8", *sets(RF_SETS), "--quiet"]
 

@@ -44,6 +44,7 @@ def test_cell_scores_and_ranking():
     assert [s["cell"] for s in down] == ["a", "b"]
 
 
+@pytest.mark.slow
 def test_confirmation_reports_the_best_and_its_probability_of_improvement():
     rows = rows_of({"a": [3.0, 4.0], "b": [1.0, 3.0]})
     cells = [{"name": "a", "values": {}}, {"name": "b", "values": {}}]
@@ -69,6 +70,7 @@ def test_run_rows_from_records():
     assert list(rows["hidden"]) == ["64x64", "64x64"] and list(rows["lr"]) == [1e-3, 1e-3]
 
 
+@pytest.mark.slow
 def test_confirm_runs_use_keys_disjoint_from_the_search_keys(tmp_path):
     from gymlab.configs import algorithms as backend
     from gymlab.configs.experiment import parse_set

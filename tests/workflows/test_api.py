@@ -19,6 +19,8 @@ from gymlab.configs.experiment import resolve_config
 from gymlab.evaluation import evaluate
 from gymlab.store import results
 
+pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
+
 TINY = {"runs": 2, "episodes": 6, "chunk_episodes": 3, "quiet": True}
 
 

@@ -89,6 +89,7 @@ def compare_folders(compiled_dir: Path, other_dir: Path, other: str = "gymnasium
     """Learning outcomes and speed of two complete results folders of the same experiment."""
     from gymlab.stats import core as stats
     from gymlab.store import results
+    from gymlab.store.files import json_safe
 
     sides = {"compiled": results.load(compiled_dir), other: results.load(other_dir)}
     summaries = {k: stats.summarize(r) for k, r in sides.items()}
@@ -111,7 +112,7 @@ def compare_folders(compiled_dir: Path, other_dir: Path, other: str = "gymnasium
                f"Mann-Whitney, {runs['compiled']} vs {runs[other]} runs), difference of converged means "
                f"{np.mean(conv['compiled']) - np.mean(conv[other]):.1f} [{diff_ci[0]:.1f}, {diff_ci[1]:.1f}]; "
                f"{other} took {ratio:.1f}x the compiled training time")
-    return stats._jsonable({
+    return json_safe({
         "algo": sides["compiled"].config["algo"], "env": sides["compiled"].config["env"],
         "preset": sides["compiled"].config["preset"], "other": other, "runs": min(runs.values()),
         "episodes": summaries["compiled"]["episodes"],

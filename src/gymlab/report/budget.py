@@ -12,6 +12,7 @@ from gymlab.report.render import Block, Heading, Image, Para
 from gymlab.report.study import study_result
 from gymlab.stats import core as stats
 from gymlab.store import results
+from gymlab.store.files import json_safe
 
 
 def _reached(name: str, reached: dict, episodes: int) -> str:
@@ -48,4 +49,4 @@ def budget_section(dirs: Sequence[str | PathLike], fig_dir: Path) -> tuple[list[
                         "curve": curve.to_dict(orient="list")})
         blocks += [Para(text + ("; ".join(items) + "." if ref else "")),
                    Image(f"{group[0].name}: converged length against the episode budget", paths[0])]
-    return blocks, stats._jsonable(out)
+    return blocks, json_safe(out)

@@ -12,6 +12,7 @@ from gymlab.report.render import Block, Heading, Para, Table
 from gymlab.report.render import number as _f
 from gymlab.stats import claims
 from gymlab.stats import core as stats
+from gymlab.store.files import json_safe
 from gymlab.store.labels import display_name
 from gymlab.store.sweep_folder import Sweep, as_number
 
@@ -75,4 +76,4 @@ def reasons_section(sweeps: Sequence[Sweep]) -> tuple[list[Block], list[dict]]:
              f"(ties half). Supported when either p < {claims.ALPHA}/2 (Bonferroni over the two measures)."),
         Table(["experiment", "study's reason", "cells", "measure 1", "measure 2", "verdict"], rows),
     ]
-    return blocks, stats._jsonable(out)
+    return blocks, json_safe(out)

@@ -15,6 +15,7 @@ from gymlab.report.render import Block, Heading, Image, Para, Table
 from gymlab.report.render import number as _f
 from gymlab.stats import core as stats
 from gymlab.stats.sweep_scores import Ranking, read_ranking
+from gymlab.store.files import json_safe
 from gymlab.store.labels import display_name
 from gymlab.store.sweep_folder import Sweep
 
@@ -116,4 +117,4 @@ def sweep_section(sweep: Sweep, fig_dir: Path, band: str = "std") -> tuple[list[
     summary = {"folder": str(sweep.path), "algo": sweep.algo, "env": sweep.env, "keys": sweep.keys,
                "chosen": ranking.chosen, "scores_from": ranking.source, "ranking": table.to_dict(orient="records"),
                "confirmed": ranking.confirm}
-    return blocks, stats._jsonable(summary)
+    return blocks, json_safe(summary)

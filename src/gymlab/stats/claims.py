@@ -54,7 +54,7 @@ CLAIMS: tuple[Claim, ...] = (
 
 def run_measures(records: pd.DataFrame, spec: EnvSpec, window: int = stats.WINDOW) -> pd.DataFrame:
     """One row per run (index: run) with unstable, fluctuation, mean_all, episodes_to_solve."""
-    runs = stats._sorted(records).groupby("run", sort=True)
+    runs = stats.sorted_records(records).groupby("run", sort=True)
     ets = stats.episodes_to_solve(records, spec, window)
     finite = runs["finite"].apply(lambda s: bool(s.astype(bool).all()))
     return pd.DataFrame({

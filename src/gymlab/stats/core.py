@@ -58,7 +58,7 @@ class ResultsLike(Protocol):
     records: pd.DataFrame
 
 
-def _sorted(records: pd.DataFrame) -> pd.DataFrame:
+def sorted_records(records: pd.DataFrame) -> pd.DataFrame:
     """Records ordered by run, then episode."""
     return records.sort_values(["run", "episode"], kind="stable")
 
@@ -77,7 +77,7 @@ def split_finite(records: pd.DataFrame) -> tuple[pd.DataFrame, list[int]]:
 
 def converged_lengths(records: pd.DataFrame, window: int = WINDOW) -> pd.Series:
     """Mean length of the last `window` episodes of each run (all of them if fewer), indexed by run."""
-    tails = _sorted(records).groupby("run", sort=True)["length"].apply(lambda s: s.tail(window).mean())
+    tails = sorted_records(records).groupby("run", sort=True)["length"].apply(lambda s: s.tail(window).mean())
     return tails.astype(float).rename("converged_length")
 
 
@@ -97,7 +97,7 @@ def converged_at_budgets(records: pd.DataFrame, budgets: np.ndarray, window: int
 def episodes_to_solve(records: pd.DataFrame, spec: EnvSpec, window: int = WINDOW) -> pd.Series:
     """`first_solved_episode` of each run (NaN: never solved), indexed by run; on the spec's metric
     column (the length for gymlab's envs, the return for a Gymnasium env with a reward threshold)."""
-    per_run = _sorted(records).groupby("run", sort=True)[spec.metric]
+    per_run = sorted_records(records).groupby("run", sort=True)[spec.metric]
     return per_run.apply(lambda s: first_solved_episode(s.to_numpy(), spec, window)).astype(float).rename(
         "episodes_to_solve"
     )

@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import shutil
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -74,14 +75,17 @@ def resolve(algo: str, env: str, *, grid: dict[str, list[Any]] | None = None, ra
 
 
 def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet: bool = False,
-            backend: Any = None) -> dict[str, Any]:
-    """Run the resolved `spec` in `out` (one writer: the folder's lock); see `run_sweep`."""
+            backend: Any = None, adopt: Sequence[tuple[Path, ExperimentConfig]] = ()) -> dict[str, Any]:
+    """Run the resolved `spec` in `out` (one writer: the folder's lock); see `run_sweep`. `adopt`: complete
+    experiment folders with their configs; a search cell whose config equals one is copied from it, not
+    trained (reproduce's study experiments), as long as the search has not begun training."""
     out = Path(out)
     _check_folder(out, spec)
     out.mkdir(parents=True, exist_ok=True)
     with _lock.exclusive(out):
         if _check_folder(out, spec) == "new":
             _io.write_yaml(out / SPEC_FILE, spec)
+        adopted = adopt_cells(spec, out, adopt)
         higher = stats.higher_is_better(get_spec(spec["env"]))
         rows = train_phase(spec, out, "search", spec["cells"], spec["seed"], progress, quiet, backend)
         ranking = sweep_score.search_ranking(rows, spec["cells"], higher)
@@ -94,7 +98,30 @@ def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet:
             rows = pd.concat([rows, confirm_rows], ignore_index=True)
         _io.write_atomic(out / "sweep.parquet", lambda tmp: rows.to_parquet(tmp, index=False))
         _io.write_json(out / "ranking.json", ranking)
-    return {"out": out, "spec": spec, "rows": rows, "ranking": ranking}
+    return {"out": out, "spec": spec, "rows": rows, "ranking": ranking, "adopted": adopted}
+
+
+def adopt_cells(spec: dict[str, Any], out: Path, experiments: Sequence[tuple[Path, ExperimentConfig]]
+                ) -> list[tuple[str, Path]]:
+    """Copy into `out` every complete experiment folder whose config equals a search cell's (the same
+    config: the same run keys and bits), before the search trains; the (cell, source folder) pairs copied."""
+    if not experiments or (out / "groups").exists():  # a search that began training resumes as it began
+        return []
+    base = spec_mod.spec_base(spec)
+    copied = []
+    for cell in spec["cells"]:
+        target = out / PHASE_DIRS["search"] / cell["name"]
+        config = spec_mod.cell_config(base, cell["values"])
+        source = next((f for f, c in experiments if c == config and runner.folder_status(f) == "complete"), None)
+        if source is None or runner.folder_status(target) == "complete":
+            continue
+        staging = target.with_name(f".{target.name}.copy")
+        shutil.rmtree(staging, ignore_errors=True)
+        shutil.copytree(source, staging, ignore=shutil.ignore_patterns(_lock.LOCK_NAME))
+        shutil.rmtree(target, ignore_errors=True)
+        staging.rename(target)  # the cell appears whole or not at all
+        copied.append((cell["name"], source))
+    return copied
 
 
 def confirm_seed(spec: dict[str, Any]) -> int:

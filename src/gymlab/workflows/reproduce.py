@@ -157,15 +157,15 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
         run_experiment(exp_config, out / folder, progress=not quiet, quiet=quiet, backend=backend,
                        tensorboard=Path(tensorboard) / folder if tensorboard is not None else None)
     for i, (folder, spec) in enumerate(sweeps, 1):
-        reused = reuse_study_cells(spec, out / folder, [(out / f, c) for f, c, label in items if label is None])
-        if not quiet:
-            for cell, source in reused:
-                print(f"[search {i}/{len(sweeps)}] cell {cell} is {source} (same values and run keys): copied, "
-                      "not trained", flush=True)
         if not quiet:
             print(f"[search {i}/{len(sweeps)}] {spec['algo']} on {spec['env']} ({folder}): {len(spec['cells'])} "
                   f"cells x {spec['runs']} runs x {spec['episodes']} episodes", flush=True)
-        sweep_mod.execute(spec, out / folder, progress=not quiet, quiet=quiet, backend=backend)
+        # the search cell of the study's own step size is the study experiment (same config and run keys)
+        made = sweep_mod.execute(spec, out / folder, progress=not quiet, quiet=quiet, backend=backend,
+                                 adopt=[(out / f, c) for f, c, label in items if label is None])
+        if not quiet:
+            for cell, source in made["adopted"]:
+                print(f"[search {i}/{len(sweeps)}] cell {cell} copied from {source}, not trained again", flush=True)
     record = None
     if faithfulness:
         if not quiet:
@@ -179,30 +179,3 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
     return {"report_md": md, "report_html": html, "figures": out / "figures", "folders": [out / f for f, _, _ in items],
             "searches": [out / f for f, _ in sweeps], "faithfulness": record}
 
-
-def reuse_study_cells(spec: dict, sweep_dir: Path, experiments: Sequence[tuple[Path, ExperimentConfig]]
-                      ) -> list[tuple[str, Path]]:
-    """Copy into a not yet started search sweep every complete experiment folder that equals one of its
-    search cells (the same config, hence the same run keys and bits), so that cell is not trained again;
-    the (cell, source folder) pairs copied. A sweep that has begun training is left as it is."""
-    import shutil
-
-    from gymlab.experiments.runner import folder_status
-
-    if (sweep_dir / "groups").exists():
-        return []
-    base = sweep_spec.spec_base(spec)
-    copied = []
-    for cell in spec["cells"]:
-        target = sweep_dir / sweep_mod.PHASE_DIRS["search"] / cell["name"]
-        cell_config = sweep_spec.cell_config(base, cell["values"])
-        for source, cfg in experiments:
-            if cfg == cell_config and folder_status(source) == "complete" and folder_status(target) != "complete":
-                staging = target.with_name(f".{target.name}.copy")
-                shutil.rmtree(staging, ignore_errors=True)
-                shutil.copytree(source, staging, ignore=shutil.ignore_patterns(".gymlab.lock"))
-                shutil.rmtree(target, ignore_errors=True)
-                staging.rename(target)  # the cell appears whole or not at all
-                copied.append((cell["name"], source))
-                break
-    return copied
