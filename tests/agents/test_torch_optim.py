@@ -1,5 +1,5 @@
-"""agents/torch_optim.py against torch.optim's own trajectories (src/gymlab/faithfulness/data/torch_optim.npz,
-made by tests/fixtures/make_torch_optim_fixtures.py with torch 2.13 CPU, read by experiments.optim_check):
+"""agents/core/torch_optim.py against torch.optim's own trajectories (src/gymlab/faithfulness/data/torch_optim.npz,
+made by tests/fixtures/make_torch_optim_fixtures.py with torch 2.13 CPU, read by faithfulness.optim_check):
 <= 1e-6 absolute over all 405 steps of a gradient sequence whose scale changes (5 steps of 3, 200 of 0.3,
 200 of 1), for every option."""
 

@@ -101,7 +101,7 @@ def test_same_run_same_bits_in_any_batch(trainer):
         assert _equal((alone_c, alone_r), in_batch)  # lax.map: the very same program per run
     else:
         # vmap batches the matmuls, which changes float rounding against the unbatched program:
-        # episodes agree, parameters to float32 rounding (documented in agents/batch.py).
+        # episodes agree, parameters to float32 rounding (documented in agents/core/batch.py).
         np.testing.assert_array_equal(alone_r["length"], in_batch[1]["length"])
         for x, y in zip(jax.tree.leaves(alone_c["policy"]), jax.tree.leaves(in_batch[0]["policy"])):
             np.testing.assert_allclose(x, y, rtol=1e-4, atol=1e-6)

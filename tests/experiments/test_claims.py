@@ -1,4 +1,4 @@
-"""The tests of the study's stated reasons (experiments.claims), on hand-computed cases."""
+"""The tests of the study's stated reasons (stats.claims), on hand-computed cases."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The faithfulness record (experiments.faithfulness, optim_check): the optimizer check tells a wrong
+"""The faithfulness record (faithfulness.record, optim_check): the optimizer check tells a wrong
 optimizer apart, validation.json files are read or refused in one line, `gymlab faithfulness` writes
 the record and refuses bad input with exit status 2."""
 

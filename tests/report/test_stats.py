@@ -1,4 +1,4 @@
-"""experiments.stats against hand-computed values on small arrays."""
+"""stats.core against hand-computed values on small arrays."""
 
 from __future__ import annotations
 

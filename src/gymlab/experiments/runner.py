@@ -7,7 +7,7 @@ inputs, ends with records and parameters bit-identical to an uninterrupted run. 
 taken at chunk boundaries (multiples of chunk_episodes): a short last chunk goes straight to the final
 files. When all episodes are done the final files are written (records.parquet, params/, summary.json,
 continuation.safetensors, metadata.json last) and the checkpoint is removed; continuation.safetensors
-lets the same experiment with a larger `episodes` continue it (experiments/continuation.py).
+lets the same experiment with a larger `episodes` continue it (store/continuation.py).
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def run_experiment(
     Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder, one
     that another process is writing (one writer per folder: `_lock`), and a config whose estimated
     memory (`memory.check_fits`) exceeds what the machine has available; a folder whose config differs
-    from `exp_config` only by fewer `episodes` is continued to the new budget (experiments/continuation.py).
+    from `exp_config` only by fewer `episodes` is continued to the new budget (store/continuation.py).
     Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
     With `tensorboard` (a folder), every run's scalars are written there after every chunk
     (experiments/tensorboard.py), also for a folder found complete. `backend` is where the runs train

@@ -1,10 +1,10 @@
-"""gymlab's optimizers (agents/torch_optim.py) against torch.optim's own trajectories, recorded with torch
+"""gymlab's optimizers (agents/core/torch_optim.py) against torch.optim's own trajectories, recorded with torch
 in experiments/data/torch_optim.npz by tests/fixtures/make_torch_optim_fixtures.py (so this needs no
 torch): every option is fed the fixture's gradient sequence (5 steps of scale 3, 200 of 0.3, 200 of 1)
 from the same initial parameters, and its parameters after every step are compared with torch's.
 
 Used by tests/agents/test_torch_optim.py and by the reproduction's faithfulness record
-(experiments.faithfulness). The npz holds arrays and one JSON string only: loaded without pickle.
+(faithfulness.record). The npz holds arrays and one JSON string only: loaded without pickle.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@ or episodes (REINFORCE) through gymlab's update and the reference's give the sam
 `TOL`), for both envs' widths, AMSGrad on and off and every clipping mode (DQN), Adam and SGD and the
 gamma^t factor on and off (REINFORCE). Needs torch (gymlab[reference]); imported only when it is there.
 
-tests/reference/ asserts every case; the reproduction's faithfulness record (experiments.faithfulness)
+tests/reference/ asserts every case; the reproduction's faithfulness record (faithfulness.record)
 measures them and saves the largest differences.
 
 Why small mini-batches (32, not the study's 128) and short episodes (<= 40 steps): Adam turns one ReLU

@@ -5,10 +5,10 @@ measured and saved so the report (report/faithfulness.py) only reads it.
     gymlab reproduce --out OUT          # also writes it (--no-faithfulness skips it)
 
 Three parts:
-* "optimizers": agents/torch_optim.py against torch.optim's recorded trajectories (experiments.optim_check;
+* "optimizers": agents/core/torch_optim.py against torch.optim's recorded trajectories (faithfulness.optim_check;
   needs no torch): per option the largest absolute error over 405 steps, bound 1e-6. Seconds.
 * "parity": gymlab's DQN and REINFORCE updates against the PyTorch reference's on the same weights and
-  mini-batches / episodes (experiments.parity), bound 1e-5 after 200 updates; needs torch
+  mini-batches / episodes (faithfulness.parity), bound 1e-5 after 200 updates; needs torch
   (gymlab[reference]), else recorded as skipped. About a minute.
 * "validations": the validation.json files of `gymlab validate ... --reference pytorch` runs (folders or
   files given, and every OUT/validation/*/validation.json): per comparison the two sides' converged
@@ -91,7 +91,7 @@ def torch_available() -> bool:
 
 
 def measure_parity(cases: Sequence[Any] | None = None) -> dict[str, Any]:
-    """Update parity of every case (default: all of experiments.parity), or why it was skipped."""
+    """Update parity of every case (default: all of faithfulness.parity), or why it was skipped."""
     if not torch_available():
         return {"status": "skipped", "reason": "torch not installed (pip install \"gymlab[reference]\")"}
     import torch

@@ -14,7 +14,7 @@ tests on both, a bootstrap CI of the difference of converged means, a verdict, a
 
 compares gymlab's compiled trainer instead with the PyTorch reference (`gymlab.reference`, the extra
 `gymlab[reference]`) on `gymnasium:ENV`, trained in worker processes into OUT/pytorch
-(`experiments.reference_runs`; finished runs are reused on a rerun); validation.json then names the
+(`faithfulness.reference_runs`; finished runs are reused on a rerun); validation.json then names the
 other side "pytorch". The tests are the same, plus one on each run's mean length over all episodes.
 """
 

@@ -1,4 +1,4 @@
-"""The report's "Faithfulness" section, read from a saved faithfulness.json (experiments/faithfulness.py
+"""The report's "Faithfulness" section, read from a saved faithfulness.json (faithfulness/record.py
 measures and writes it): optimizer errors against torch.optim, update parity with the PyTorch
 reference, and the verdicts of `gymlab validate --reference pytorch`. A damaged record is one
 `GymlabError` line naming the file; no record gives a line saying how to make one.
@@ -90,7 +90,7 @@ def optimizer_blocks(opt: dict) -> list[Block]:
     verdict = (f"every option within {opt['bound']:g} (largest {_sci(worst)})" if not failed
                else f"{len(failed)} of {len(rows)} options exceed {opt['bound']:g}: {', '.join(failed)}")
     return [Heading(3, "Optimizers against torch.optim"),
-            Para(f"agents/torch_optim.py fed the gradient sequence recorded with torch {opt.get('torch', '?')} "
+            Para(f"agents/core/torch_optim.py fed the gradient sequence recorded with torch {opt.get('torch', '?')} "
                  f"({opt['steps']} steps, scale 3 for 5 steps, then 0.3, then 1) from the same parameters; the "
                  f"largest absolute parameter error at any step: {verdict}."),
             Table(["option", "setting", "max abs error", f"within {opt['bound']:g}"], rows)]

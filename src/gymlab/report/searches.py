@@ -1,4 +1,4 @@
-"""The section on the study's step-size searches: each reason the study gives (`experiments.claims`)
+"""The section on the study's step-size searches: each reason the study gives (`stats.claims`)
 tested on the cells of a sweep folder over the tied REINFORCE rates (alpha_theta = alpha_w)."""
 
 from __future__ import annotations

@@ -89,7 +89,7 @@ ABLATION_PLAN: tuple[Planned, ...] = (
 # The study's searches over the REINFORCE step size (alpha_theta = alpha_w, so the two rates are tied),
 # each with its study experiment's budget and seed: the study's value is a cell equal to the study
 # experiment bit for bit (same config, same run keys). Section 4.1 names no higher rate; 2e-3 and 5e-3
-# are gymlab's. experiments.claims tests the reasons the study gives.
+# are gymlab's. stats.claims tests the reasons the study gives.
 TIED_RATES = "lr_policy,lr_value"
 _BUDGET = {(p.algo, p.env): p.episodes for p in STUDY_PLAN}
 SEARCH_PLAN: tuple[tuple[str, str, int, tuple[float, ...]], ...] = (
@@ -137,7 +137,7 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
     `searches`: also the study's step-size searches (`SEARCH_PLAN`, `runs` runs per cell, on `backend` too),
     each reason the study gives tested on them in the report. The report has a budget-sensitivity section.
 
-    `faithfulness`: measure OUT/faithfulness.json (experiments.faithfulness: the optimizer check, update
+    `faithfulness`: measure OUT/faithfulness.json (faithfulness.record: the optimizer check, update
     parity when torch is installed, and the `gymlab validate` results of `validations` (folders or
     validation.json files) and of OUT/validation/*/); the report renders the record found there.
 

@@ -15,7 +15,7 @@ def make_optimizer(
     name: str, lr, *, lr_end=0.0, lr_decay_updates=0, amsgrad: bool = False, weight_decay=0.0, clip: str = "none",
     clip_max=0.0,
 ) -> optax.GradientTransformation:
-    """The torch.optim optimizer `name` as torch computes it (agents/torch_optim.py): "adam"
+    """The torch.optim optimizer `name` as torch computes it (agents/core/torch_optim.py): "adam"
     (weight_decay as L2 on the gradient), "adamw" (decoupled weight decay) or "sgd" (L2), after optional
     gradient clipping ("value": clip_grad_value_, "norm": clip_grad_norm_, bound `clip_max`), with lr
     falling linearly to `lr_end` over `lr_decay_updates` updates (0: constant). The numbers may be traced
