@@ -18,13 +18,6 @@ def get_algo(name: str) -> Any:
     return agents.get(name)
 
 
-def traced_fields(algo: str) -> tuple[str, ...]:
-    """The traced fields of `algo`'s Config: per-run data (carry["hp"]); the rest is static (structure)."""
-    from gymlab.agents.core import fields
-
-    return fields.traced_fields(get_algo(algo).Config)
-
-
 def is_host_loop(trainer: Any) -> bool:
     """Whether `trainer` steps a real Gymnasium env (gymnasium:<id>) in a host loop, not a JAX env."""
     return hasattr(trainer, "batched")

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from gymlab.backends import units
 from gymlab.configs import algorithms
 from gymlab.configs import experiment as config_mod
 from gymlab.configs.experiment import ExperimentConfig, structure
@@ -174,20 +175,14 @@ def train_phase(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
 
 def group_config(configs: list[ExperimentConfig], outs: list[Path]) -> ExperimentConfig:
     """The runner's experiment of one compile group: every run of the cells `configs`, its agent the
-    group's structure (traced fields at their defaults) and each cell's traced values in `hp`."""
+    group's structure (traced fields at their defaults) and each cell's traced values in `hp` (float32,
+    as the group's trainer puts them in the carry; none for a trainer without traced values)."""
     first = configs[0]
-    trainer_cls = algorithms.get_algo(first.algo)
-    per_cell = [_traced_values(trainer_cls, c) for c in configs]
-    hp = {k: tuple(float(v[k]) for v in per_cell) for k in per_cell[0]} if per_cell[0] else None
+    trainer = units.make_trainer(first)
+    per_cell = [trainer.hp_values(c.agent) for c in configs] if units.run_hp(first, trainer) else []
+    hp = {k: tuple(float(v[k]) for v in per_cell) for k in per_cell[0]} if per_cell else None
     return first.replace(agent=structure(first.agent), runs=first.runs * len(configs),
                          cells=tuple(str(o.name) for o in outs), hp=hp)
-
-
-def _traced_values(algo: Any, cfg: ExperimentConfig) -> dict[str, np.float32]:
-    """The carry's traced values of `cfg` (float32, as the trainer computes them; none without marks)."""
-    if not cfg.traced_fields:
-        return {}
-    return algo.make_trainer(structure(cfg.agent), cfg.env).hp_values(cfg.agent)
 
 
 def _train_group(folder: Path, configs: list[ExperimentConfig], outs: list[Path], progress: bool, quiet: bool,
