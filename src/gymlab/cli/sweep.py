@@ -44,6 +44,12 @@ def register(app: typer.Typer) -> None:
         confirm: Annotated[int, typer.Option(metavar="K", min=0,
                                              help="Re-run the top K cells on fresh run keys and "
                                                   "confirm the best.")] = 0,
+        halving: Annotated[int, typer.Option("--halving", metavar="ETA", min=0,
+                                             help="Successive halving: train every cell to episodes/ETA^(N-1), "
+                                                  "keep the best 1/ETA, continue them, ... to the full "
+                                                  "budget (ETA >= 2; 0: off).")] = 0,
+        rungs: Annotated[int | None, typer.Option("--rungs", metavar="N",
+                                                  help="Rungs of --halving (default 3).")] = None,
         yes: Annotated[bool, typer.Option("--yes", help="Allow more cells than the limit.")] = False,
         out: Annotated[Path | None, typer.Option(help="Sweep folder (default results/sweep-ALGO-ENV). "
                                                       "Rerunning the same command on it resumes.")] = None,
@@ -65,7 +71,7 @@ def register(app: typer.Typer) -> None:
             algo, env, grid=sweep_spec.parse_grid(grid or []), random=random,
             space=sweep_spec.parse_space(space or []), preset=preset, config_file=config,
             overrides=parse_set(set_ or []), runs=runs, episodes=episodes, seed=seed, spec_file=spec,
-            confirm=confirm, yes=yes)
+            confirm=confirm, yes=yes, halving=halving, rungs=rungs)
         with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
             made = sweep_mod.execute(resolved, out or Path("results") / f"sweep-{algo}-{env}",
                                      progress=not json_out, quiet=quiet, backend=where)

@@ -233,6 +233,17 @@ def _start_continuation(out: Path, exp_config: ExperimentConfig) -> None:
     continuation.mark_running(out, exp_config.to_dict(), meta, done)
 
 
+def seed_folder(out: Path, exp_config: ExperimentConfig, flat_carries: dict[str, np.ndarray],
+                records: dict[str, np.ndarray], done: int) -> None:
+    """Make the empty folder `out` a partial one of `exp_config` at episode `done` (a chunk boundary): its
+    checkpoint the flattened carries and the [runs, done] records of its first `done` episodes, so that
+    `run_experiment` continues from there (a sweep's successive halving: sweeps/halving.py)."""
+    state = _Progress(chunks=[records], done=done, started_at=now())
+    _io.write_yaml(out / "config.yaml", exp_config.to_dict())
+    _save_checkpoint(out, flat_carries, state, 0.0, 0.0)
+    _write_metadata(out, exp_config, "running", state, 0.0, 0.0)
+
+
 def _host_copy(carries: Any) -> dict[str, np.ndarray]:
     """The carries as flattened host arrays, copied (kept while later chunks run)."""
     return {k: np.array(v, copy=True) for k, v in _trees.flatten(_device_get(carries)).items()}

@@ -82,7 +82,9 @@ def rank_cells(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better
         mine = rows[rows["cell"] == cell["name"]]
         scored.append({"cell": cell["name"], "values": cell["values"], **cell_scores(mine)})
     sign = 1.0 if higher_is_better else -1.0
-    scored.sort(key=lambda s: (-sign * _num(s["iqm"]), -sign * _num(s["mean"]), s["cell"]))
+    # ties (CartPole's many cells at 200) go to the faster learner: mean length over all episodes
+    scored.sort(key=lambda s: (-sign * _num(s["iqm"]), -sign * _num(s["mean"]), -sign * _num(s["mean_all"]),
+                               s["cell"]))
     for rank, s in enumerate(scored, start=1):
         s["rank"] = rank
     return scored
@@ -128,6 +130,43 @@ def search_ranking(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_be
     """ranking.json of the search phase's rows, its confirm phase still None."""
     return {"metric": "converged_mean", "higher_is_better": higher_is_better,
             "cells": rank_cells(rows, cells, higher_is_better), "confirm": None}
+
+
+def halving_ranking(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
+                    halving: dict[str, Any]) -> dict[str, Any]:
+    """ranking.json of a successive-halving search from its "rungs" rows (one per cell, run and rung the
+    cell reached, scored on its first `episodes` of that rung): every rung ranked with the cells it kept,
+    and the search's ranking (`search_ranking`'s keys): the last rung's cells first, then those stopped at
+    each earlier rung, each cell with the rung it reached and its scores there."""
+    rungs = rung_selection(rung_rows, cells, higher_is_better, halving)
+    ordered: list[dict[str, Any]] = []
+    for entry in reversed(rungs):
+        stopped = [s for s in entry["cells"] if s["cell"] in entry["kept"]] if entry is rungs[-1] else [
+            s for s in entry["cells"] if s["cell"] not in entry["kept"]]
+        ordered += [dict(s, rung=entry["rung"], episodes=entry["episodes"]) for s in stopped]
+    for rank, s in enumerate(ordered, start=1):
+        s["rank"] = rank
+    return {"metric": "converged_mean", "higher_is_better": higher_is_better, "cells": ordered, "confirm": None,
+            "halving": {k: halving[k] for k in ("eta", "rungs", "episodes", "survivors")}, "rungs": rungs}
+
+
+def rung_selection(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
+                   halving: dict[str, Any]) -> list[dict[str, Any]]:
+    """Successive halving's selections, for every rung the rows hold: {"rung", "episodes", "cells" (the
+    cells still in, ranked by `rank_cells` on that rung's rows), "kept" (the best ceil(n / eta), all at the
+    last rung)}. The one rule: the sweep computes the survivors with it and the report reads them back."""
+    alive, out = list(cells), []
+    for rung, episodes in enumerate(halving["episodes"]):
+        mine = rung_rows[rung_rows["rung"] == rung]
+        if mine.empty:
+            break
+        ranked = rank_cells(mine, alive, higher_is_better)
+        keep = len(alive) if rung == len(halving["episodes"]) - 1 else math.ceil(len(alive) / halving["eta"])
+        kept = {s["cell"] for s in ranked[:keep]}
+        out.append({"rung": rung, "episodes": episodes, "cells": ranked, "kept": [c["name"] for c in alive
+                                                                                    if c["name"] in kept]})
+        alive = [c for c in alive if c["name"] in kept]
+    return out
 
 
 def confirm_phase(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool, k: int,

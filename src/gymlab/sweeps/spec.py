@@ -28,7 +28,8 @@ from gymlab.errors import ExperimentError
 MAX_CELLS = 64  # more cells than this need an explicit yes (--yes)
 CONFIRM_SEED_OFFSET = 1_000_003  # confirm runs use seed + this: keys disjoint from the search's
 SPEC_KEYS = ("algo", "env", "preset", "config", "set", "grid", "random", "space", "runs", "episodes", "seed",
-             "confirm", "chunk_episodes")
+             "confirm", "chunk_episodes", "halving", "rungs")
+DEFAULT_RUNGS = 3
 DISTRIBUTIONS = ("log", "uniform", "choice")
 
 
@@ -46,6 +47,8 @@ class SweepRequest:
     space: dict[str, str] = dataclasses.field(default_factory=dict)
     confirm: int = 0
     yes: bool = False
+    halving: int = 0  # successive halving's ETA (0: every cell trains to the full budget)
+    rungs: int | None = None  # successive halving's rungs (None: DEFAULT_RUNGS)
 
 
 def parse_grid(items: list[str]) -> dict[str, list[str]]:
@@ -98,7 +101,16 @@ def load_spec_file(path: str | Path, request: SweepRequest) -> SweepRequest:
         random=request.random or int(data.get("random") or 0),
         space={**{k: str(v) for k, v in (data.get("space") or {}).items()}, **request.space},
         confirm=request.confirm or int(data.get("confirm") or 0),
+        halving=request.halving or _whole(path, "halving", data.get("halving") or 0),
+        rungs=request.rungs if request.rungs is not None else (
+            None if data.get("rungs") is None else _whole(path, "rungs", data["rungs"])),
     )
+
+
+def _whole(path: str | Path, key: str, value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ExperimentError(f"sweep file {path}: {key} must be a whole number, got {value!r}")
+    return value
 
 
 def resolve_spec(req: SweepRequest) -> dict[str, Any]:
@@ -132,13 +144,43 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
         raise ExperimentError(f"{len(combos)} cells is more than {MAX_CELLS}; pass --yes to run them all")
     if req.confirm < 0 or req.confirm > len(combos):
         raise ExperimentError(f"--confirm must be between 0 and the number of cells ({len(combos)}), got {req.confirm}")
+    halving = halving_plan(req.halving, req.rungs, base.episodes, base.chunk_episodes, len(combos))
+    if halving and req.confirm > halving["survivors"][-1]:
+        raise ExperimentError(f"--confirm must be at most the {halving['survivors'][-1]} cells that reach the "
+                              f"last rung, got {req.confirm}")
     cells = [{"name": cell_name(values, ties), "values": _plain(values)} for values in combos]
     for cell in cells:  # every cell resolved (and so validated) now, before anything runs
         cell_config(base, cell["values"])
     return {"algo": req.algo, "env": req.env, "preset": base.preset, "runs": base.runs,
             "episodes": base.episodes, "seed": base.seed, "chunk_episodes": base.chunk_episodes,
             "mode": mode, "keys": keys, "cells": cells, "base": base.to_dict()["agent"], "confirm": req.confirm,
-            **({"ties": ties} if ties else {})}
+            **({"ties": ties} if ties else {}), **({"halving": halving} if halving else {})}
+
+
+def halving_plan(eta: int, rungs: int | None, episodes: int, chunk: int, cells: int) -> dict[str, Any] | None:
+    """Successive halving's plan (sweep.yaml "halving"), None without `eta`: rung r trains the cells still
+    in to `episodes // eta^(rungs-1-r)` episodes (rounded down to a multiple of `chunk` where that is at
+    least one chunk, so that continuing a cell recomputes nothing), then keeps the best ceil(n / eta)."""
+    if not eta:
+        if rungs is not None:
+            raise ExperimentError("--rungs needs --halving ETA")
+        return None
+    rungs = DEFAULT_RUNGS if rungs is None else rungs
+    if eta < 2:
+        raise ExperimentError(f"--halving takes an ETA of at least 2, got {eta}")
+    if rungs < 2:
+        raise ExperimentError(f"--rungs must be at least 2, got {rungs}")
+    budgets = []
+    for r in range(rungs):
+        n = episodes // eta ** (rungs - 1 - r)
+        budgets.append(n // chunk * chunk if n >= chunk and r < rungs - 1 else n)
+    if budgets[0] < 1 or any(a >= b for a, b in zip(budgets, budgets[1:])):
+        raise ExperimentError(f"{episodes} episodes cannot make {rungs} rungs with --halving {eta} "
+                              f"(rung budgets {budgets}); give more episodes or fewer rungs")
+    survivors = [cells]
+    for _ in range(rungs - 1):
+        survivors.append(math.ceil(survivors[-1] / eta))
+    return {"eta": eta, "rungs": rungs, "episodes": budgets, "survivors": survivors}
 
 
 def _grid_groups(grid: dict[str, list[Any]], hints: dict[str, Any]) -> list[tuple[list[str], list[tuple]]]:

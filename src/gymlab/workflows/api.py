@@ -172,7 +172,7 @@ class Sweep:
     def cell(self, name: str | None = None, *, confirm: bool = False) -> Results:
         """The Results of cell `name` (default: `best`): its search runs, or with `confirm` its confirm
         runs (fresh run keys; only for the cells the confirm phase re-trained)."""
-        from gymlab.sweeps.run import PHASE_DIRS
+        from gymlab.sweeps.groups import PHASE_DIRS
 
         name = self.best if name is None else name
         phase = "confirm" if confirm else "search"
