@@ -5,6 +5,8 @@ GYMLAB_TEST_MODE=gated: after two chunks, every chunk waits until the file GYMLA
 tests hold a process mid-run for as long as they need).
 GYMLAB_TEST_MODE=die-in-save: the process SIGKILLs itself while writing its second checkpoint, after
 the temporary file is written and before it replaces the old checkpoint.
+GYMLAB_TEST_MODE=die-at: GYMLAB_TEST_DIE_AT="module:function:N"; the process SIGKILLs itself on the Nth
+call of that function, before it runs (e.g. "gymlab.experiments.runner:finish_folder:7").
 """
 
 from __future__ import annotations
@@ -56,6 +58,22 @@ elif MODE == "die-in-save":
         real_replace(src, dst)
 
     _io.os.replace = replace_then_die
+
+elif MODE == "die-at":
+    import importlib
+
+    module_name, function, nth = os.environ["GYMLAB_TEST_DIE_AT"].split(":")
+    module = importlib.import_module(module_name)
+    real = getattr(module, function)
+    calls = []
+
+    def die_on_nth(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == int(nth):
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(*args, **kwargs)
+
+    setattr(module, function, die_on_nth)
 
 if __name__ == "__main__":
     cli.main(sys.argv[1:])

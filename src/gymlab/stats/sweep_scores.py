@@ -177,12 +177,18 @@ def confirm_phase(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_bet
 
 def format_ranking(ranking: dict[str, Any]) -> str:
     """The ranking table (and the confirmation) as plain text."""
+    halving = ranking.get("halving")
     lines = [f"{'rank':>4}  {'cell':<32} {'IQM':>8} {'95% CI':>19} {'mean':>8} {'mean all':>8} "
-             f"{'unsolved':>8} {'nonfinite':>9}"]
+             f"{'unsolved':>8} {'nonfinite':>9}" + (f" {'episodes':>8}" if halving else "")]
     for s in ranking["cells"]:
         ci = "[{:.1f}, {:.1f}]".format(*[_num(v) for v in s["iqm_ci"]])
         lines.append(f"{s['rank']:>4}  {s['cell']:<32} {s['iqm']:>8.1f} {ci:>19} {s['mean']:>8.1f} "
-                     f"{s['mean_all']:>8.1f} {s['frac_unsolved']:>8.0%} {s['frac_nonfinite']:>9.0%}")
+                     f"{s['mean_all']:>8.1f} {s['frac_unsolved']:>8.0%} {s['frac_nonfinite']:>9.0%}"
+                     + (f" {s['episodes']:>8}" if halving else ""))
+    if halving:
+        lines.append(f"successive halving (ETA {halving['eta']}): rungs of {halving['episodes']} episodes, "
+                     f"{' -> '.join(map(str, halving['survivors']))} cells; a cell is scored at the last rung "
+                     "it reached")
     conf = ranking.get("confirm")
     if conf:
         lo, hi = conf["iqm_ci"]

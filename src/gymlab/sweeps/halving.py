@@ -84,7 +84,7 @@ def _continue_rung(spec: dict[str, Any], out: Path, rung: int, cells: list[dict[
     folders = [out / groups.PHASE_DIRS["search"] / c["name"] for c in cells]
     for g, members in enumerate(spec_mod.group_cells(configs)):
         group_dir = out / "groups" / f"search-r{rung}-g{g}"
-        if all(_episodes(folders[i]) == spec["episodes"] for i in members):
+        if all((_episodes(folders[i]) or 0) >= spec["episodes"] for i in members):  # this rung or later
             continue
         if not group_dir.exists():
             _seed_group(group_dir, [configs[i] for i in members], [folders[i] for i in members], before)

@@ -170,13 +170,15 @@ def halving_plan(eta: int, rungs: int | None, episodes: int, chunk: int, cells: 
         raise ExperimentError(f"--halving takes an ETA of at least 2, got {eta}")
     if rungs < 2:
         raise ExperimentError(f"--rungs must be at least 2, got {rungs}")
-    budgets = []
-    for r in range(rungs):
-        n = episodes // eta ** (rungs - 1 - r)
-        budgets.append(n // chunk * chunk if n >= chunk and r < rungs - 1 else n)
+    budgets = [episodes // eta ** (rungs - 1 - r) for r in range(rungs)]
+    budgets = [n // chunk * chunk if n >= chunk else n for n in budgets[:-1]] + [episodes]
     if budgets[0] < 1 or any(a >= b for a, b in zip(budgets, budgets[1:])):
         raise ExperimentError(f"{episodes} episodes cannot make {rungs} rungs with --halving {eta} "
                               f"(rung budgets {budgets}); give more episodes or fewer rungs")
+    if budgets[0] % chunk:
+        raise ExperimentError(f"rung 1's {budgets[0]} episodes are not a multiple of chunk_episodes {chunk}, so "
+                              "every survivor would recompute them; set chunk_episodes to a divisor of "
+                              f"{budgets[0]} (--set chunk_episodes=N) or give more episodes")
     survivors = [cells]
     for _ in range(rungs - 1):
         survivors.append(math.ceil(survivors[-1] / eta))
