@@ -96,3 +96,25 @@ def test_rerun_trains_nothing_and_gives_the_same_table(swept, monkeypatch):
     monkeypatch.setattr(backend, "batched", lambda t: pytest.fail("trained again"))
     again, _ = halved(algo, out, confirm=2)
     assert again["rows"].equals(made["rows"]) and again["ranking"] == made["ranking"]
+
+
+def test_report_figures_and_a_ranking_recomputed_from_sweep_parquet_show_the_rungs(swept, tmp_path):
+    import json
+    import shutil
+
+    from gymlab.report.build import write_report
+    from gymlab.stats.sweep_scores import read_ranking
+    from gymlab.store.sweep_folder import load_sweep
+
+    _, _, out, made = swept
+    copy = tmp_path / "no-ranking"
+    shutil.copytree(out, copy)
+    (copy / "ranking.json").unlink()
+    recomputed = read_ranking(load_sweep(copy))
+    assert recomputed.source == "sweep.parquet"
+    assert recomputed.data == json.loads((out / "ranking.json").read_text())
+    assert recomputed.scores["episodes"].tolist() == [c["episodes"] for c in made["ranking"]["cells"]]
+    write_report([out], tmp_path / "report")
+    text = (tmp_path / "report" / "report.md").read_text()
+    assert "rung (episodes)" in text and "Successive halving (ETA 2, 3 rungs)" in text
+    assert (tmp_path / "report" / "figures" / f"sweep_{out.name}_rungs.png").stat().st_size > 10_000

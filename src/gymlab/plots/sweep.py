@@ -1,12 +1,12 @@
 """Figures of a sweep folder (PNG and PDF): sensitivity per swept key, a heatmap of a two-key grid, the
-learning curves of the top cells. Read from sweep.yaml, sweep.parquet, ranking.json and cells/ only.
+learning curves of the top cells, and for successive halving every cell's score at every rung. Read from sweep.yaml, sweep.parquet, ranking.json and cells/ only.
 
 Sensitivity: converged length (IQM over a cell's runs, bootstrap 95% CI band: ranking.json's numbers,
 `stats.sweep_scores.read_ranking`) against the key's value, on a log axis where the key is a rate (its name
 holds "lr", or its positive values span more than a decade); each run is a faint point (runs that went
 non-finite as crosses: the sweep scores the lengths they played); the chosen value (confirmed best, else
 best-ranked) and the preset's value are marked. In a grid over several keys, one line per combination of
-the other keys' values.
+the other keys' values; with successive halving, one colour per rung reached (a cell is scored there).
 """
 
 from __future__ import annotations
@@ -108,9 +108,16 @@ def sensitivity_figure(sweep: Sweep, key: str, ranking: Ranking | None = None) -
     positions, log, numeric = _axis(key, [v[key] for v in cells.values()])
     others = [k for k in sweep.axes if k != key]
     groups: dict[str, list[str]] = {}
-    for name, values in cells.items():
-        groups.setdefault(", ".join(f"{k}={value_label(values[k])}" for k in others), []).append(name)
-    joined = sweep.spec.get("mode", "grid") != "random" or not others
+    random = sweep.spec.get("mode", "grid") == "random"
+    for name, values in cells.items():  # a grid: one line per combination of the other keys' values
+        group = "" if random else ", ".join(f"{k}={value_label(values[k])}" for k in others)
+        groups.setdefault(group, []).append(name)
+    if sweep.halving:  # each cell is scored at the last rung it reached: one colour per rung
+        groups = {f"{base + ', ' if base else ''}{_reached(sweep, scores, r)}": kept
+                  for base, names in groups.items()
+                  for r in sorted({int(scores.loc[n, "rung"]) for n in names}, reverse=True)
+                  if (kept := [n for n in names if int(scores.loc[n, "rung"]) == r])}
+    joined = not random or not others
     ticks = sorted(set(positions.values()))
     step = float(np.diff(np.log10(ticks) if log else ticks).min()) if len(ticks) > 1 else 1.0
     fig = Figure(figsize=(8.2, 4.4), layout="constrained")
@@ -138,7 +145,8 @@ def sensitivity_figure(sweep: Sweep, key: str, ranking: Ranking | None = None) -
         ax.set_xscale("log")
         ax.xaxis.set_minor_formatter(NullFormatter())
     names_at = {x: lab for lab, x in positions.items()}
-    ax.set_xticks(ticks, labels=[names_at[t] for t in ticks], rotation=30 if len(ticks) > 6 else 0)
+    if not (random and numeric):  # a random search's values are too many and too close to label each
+        ax.set_xticks(ticks, labels=[names_at[t] for t in ticks], rotation=30 if len(ticks) > 6 else 0)
     runs = int(scores["runs"].max()) if len(scores) else 0
     ax.set(xlabel=sweep.axis_label(key) + (" (log scale)" if log else ""), ylabel="converged episode length (steps)",
            ylim=(0, spec.max_episode_steps * 1.05))
@@ -148,6 +156,55 @@ def sensitivity_figure(sweep: Sweep, key: str, ranking: Ranking | None = None) -
     ax.grid(alpha=0.3)
     ax.legend(handles=ax.get_legend_handles_labels()[0] + handles, fontsize=7, loc="upper left",
               bbox_to_anchor=(1.01, 1.0), frameon=False)
+    return fig
+
+
+def _reached(sweep: Sweep, scores: pd.DataFrame, rung: int) -> str:
+    """"reached rung 3 (450 episodes)" or "stopped at rung 1 (50 episodes)"."""
+    plan = sweep.halving
+    verb = "reached" if rung == plan["rungs"] - 1 else "stopped at"
+    return f"{verb} rung {rung + 1} ({plan['episodes'][rung]} episodes)"
+
+
+def rungs_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
+    """Successive halving: every cell's IQM (bootstrap 95% CI on the survivors) against the episodes of each
+    rung it reached, one line per cell; the survivors' lines continue, the chosen cell is marked."""
+    ranking = read_ranking(sweep) if ranking is None else ranking
+    plan, spec = sweep.halving, sweep.env_spec
+    if not plan:
+        raise ValueError(f"{sweep.path} is not a successive-halving sweep")
+    fig = Figure(figsize=(8.2, 4.4), layout="constrained")
+    ax = fig.subplots()
+    curves: dict[str, list[tuple[int, dict]]] = {}
+    for entry in ranking.data["rungs"]:
+        for s in entry["cells"]:
+            curves.setdefault(str(s["cell"]), []).append((int(entry["episodes"]), s))
+    last = plan["rungs"] - 1
+    for name, points in curves.items():
+        xs = [x for x, _ in points]
+        ys = [np.nan if s["iqm"] is None else s["iqm"] for _, s in points]
+        top = len(points) - 1 == last
+        color = CHOSEN if name == ranking.chosen else ("C0" if top else "0.55")
+        ax.plot(xs, ys, "-", color=color, lw=1.6 if top else 0.8, alpha=0.9 if top else 0.5, zorder=3 if top else 2)
+        ax.plot(xs[-1], ys[-1], "o" if top else "x", color=color, ms=5, zorder=4)
+    for x in plan["episodes"]:
+        ax.axvline(x, color="0.8", lw=0.8, zorder=1)
+    ax.axhline(spec.solved_length, color="k", ls=":", lw=0.9)
+    sign = "≥" if spec.length_goal == "max" else "≤"
+    handles = [Line2D([], [], color=CHOSEN, marker="o", lw=1.6, label=f"chosen ({ranking.how_chosen})"),
+               Line2D([], [], color="C0", marker="o", lw=1.6, label="reached the full budget"),
+               Line2D([], [], color="0.55", marker="x", lw=0.8, label="stopped at this rung"),
+               Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}")]
+    ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())
+    ax.set_xticks(plan["episodes"], labels=[str(x) for x in plan["episodes"]])
+    ax.set(xlabel="episodes trained (rung budget, log scale)", ylabel="converged episode length (steps)",
+           ylim=(0, spec.max_episode_steps * 1.05))
+    ax.set_title(f"{display_name(sweep.algo)} on {sweep.env}: successive halving (ETA {plan['eta']}, "
+                 f"{' -> '.join(map(str, plan['survivors']))} cells)\nIQM over a cell's runs of the mean of its "
+                 f"last 100 episodes so far, at each rung (from {ranking.source})", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     return fig
 
 
@@ -239,6 +296,9 @@ def draw_sweep(sweep: Sweep, out_dir: str | PathLike, band: str = "std", top: in
     if len(sweep.axes) == 2 and sweep.spec.get("mode", "grid") == "grid":
         figures.append((f"IQM over the {' x '.join(sweep.axes)} grid", heatmap_figure(sweep, ranking),
                         f"{stem}_heatmap"))
+    if sweep.halving:
+        figures.append(("Successive halving: every cell at every rung", rungs_figure(sweep, ranking),
+                        f"{stem}_rungs"))
     figures.append(("Learning curves of the top cells", top_curves_figure(sweep, ranking, top, band),
                     f"{stem}_curves_top"))
     return [(title, save_figure(fig, out / name)) for title, fig, name in figures]

@@ -1,4 +1,5 @@
-"""The sweep section of a report: the ranking of a sweep folder's cells, the confirmed best, the figures.
+"""The sweep section of a report: the ranking of a sweep folder's cells (with successive halving, the rungs),
+the confirmed best, the figures.
 
 Reads the sweep folder only (sweep.yaml, sweep.parquet, ranking.json, cells/): every score is the one the
 sweep wrote into ranking.json (confirm phase included); a folder without ranking.json gets the same dict
@@ -33,8 +34,24 @@ def ranking_rows(sweep: Sweep, ranking: Ranking) -> list[list[str]]:
         rows.append([str(int(s["rank"])), f"{cell}{mark}", *(value_label(sweep.cells[cell][k]) for k in sweep.keys),
                      f"{int(s['runs_finite'])}/{int(s['runs'])}", _with_ci(s["iqm"], s["iqm_low"], s["iqm_high"]),
                      _with_ci(s["mean"], s["mean_low"], s["mean_high"]), _f(s["mean_all"]),
-                     _f(s["frac_unsolved"]), _f(s["frac_nonfinite"])])
+                     _f(s["frac_unsolved"]), _f(s["frac_nonfinite"]),
+                     *([f"{int(s['rung']) + 1} ({int(s['episodes'])})"] if sweep.halving else [])])
     return rows
+
+
+def halving_text(sweep: Sweep, ranking: Ranking) -> str:
+    """Successive halving's plan, each rung's survivors and the episodes it trained against a full search."""
+    plan = sweep.halving
+    runs = int(sweep.spec["runs"])
+    trained = sum(int(e) for e in ranking.scores["episodes"]) * runs
+    full = len(sweep.cells) * int(sweep.spec["episodes"]) * runs
+    kept = "; ".join(f"rung {r['rung'] + 1} ({r['episodes']} episodes): {len(r['cells'])} cells, kept "
+                     f"{len(r['kept'])}" for r in ranking.data["rungs"])
+    return (f"Successive halving (ETA {plan['eta']}, {plan['rungs']} rungs): every cell trained to "
+            f"{plan['episodes'][0]} episodes, then the best ceil(n / {plan['eta']}) by the ranking's IQM of what "
+            f"they had so far continued to the next rung, bit for bit as if trained whole. {kept}. A cell is "
+            f"ranked at the last rung it reached (later rungs first; the table's last column). Episodes trained: "
+            f"{trained} of the {full} a full search would train ({_f(trained / full)}).")
 
 
 def _setup(sweep: Sweep) -> str:
@@ -107,8 +124,10 @@ def sweep_section(sweep: Sweep, fig_dir: Path, band: str = "std") -> tuple[list[
              "(mean of the middle 50%) and mean, each with a bootstrap 95% CI; the mean length over all episodes "
              "(low for CartPole / high for Acrobot: too slow); the fractions of the runs that never solved and "
              f"that went non-finite (unstable). Ranked by IQM, {goal} is better (scores from {ranking.source})."),
+        *([Para(halving_text(sweep, ranking))] if sweep.halving else []),
         Table(["rank", "cell", *sweep.keys, "finite runs", "IQM [95% CI]", "mean [95% CI]", "mean over all episodes",
-               "frac never solved", "frac non-finite"], ranking_rows(sweep, ranking)),
+               "frac never solved", "frac non-finite", *(["rung (episodes)"] if sweep.halving else [])],
+              ranking_rows(sweep, ranking)),
         Para(_choice(sweep, ranking) + _preset_rank(sweep, ranking)),
     ]
     blocks += [Image(f"{sweep.path.name}: {title}", paths[0]) for title, paths in draw_sweep(sweep, fig_dir, band,

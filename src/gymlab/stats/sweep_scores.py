@@ -13,8 +13,9 @@ the top cells on fresh keys and reports the confirmed best with its CI and the p
 improvement (`stats.probability_of_improvement`) over the runner-up, with a paired bootstrap CI (the
 confirmed cells share their run keys, so run i of each is resampled together).
 
-The sweep (`sweeps.run.execute`) writes these into DIR/ranking.json: `search_ranking`'s dict, the confirm
-phase (`confirm_phase`) nested under "confirm". The report and the figures read that file as written
+The sweep (`sweeps.run.execute`) writes these into DIR/ranking.json: `search_ranking`'s dict (with
+successive halving `halving_ranking`'s, which adds the plan and every rung's ranking and survivors), the
+confirm phase (`confirm_phase`) nested under "confirm". The report and the figures read that file as written
 (`read_ranking`); only where it is missing do they compute the same dict from sweep.parquet, with the
 same functions.
 """
@@ -247,7 +248,10 @@ def computed_ranking(sweep: Sweep) -> dict[str, Any]:
     """What the sweep writes into ranking.json, from its sweep.parquet rows (the confirm phase's cells are
     those with confirm rows, its seed the one in their folders' config.yaml)."""
     higher = stats.higher_is_better(sweep.env_spec)
-    ranking = search_ranking(sweep.phase_rows("search"), sweep.spec["cells"], higher)
+    if sweep.halving:
+        ranking = halving_ranking(sweep.phase_rows("rungs"), sweep.spec["cells"], higher, sweep.halving)
+    else:
+        ranking = search_ranking(sweep.phase_rows("search"), sweep.spec["cells"], higher)
     rows = sweep.phase_rows("confirm")
     if not rows.empty:
         chosen = [c for c in sweep.spec["cells"] if str(c["name"]) in set(rows["cell"])]
@@ -264,7 +268,11 @@ def _check_ranking(sweep: Sweep, data: dict[str, Any]) -> None:
     for name in sweep.cells:
         if name not in entries:
             raise GymlabError(f"{file}: no scores for cell {name!r}")
-        _fields(file, f"cell {name!r}", entries[name], CELL_FIELDS)
+        _fields(file, f"cell {name!r}", entries[name], CELL_FIELDS + (("rung", "episodes") if sweep.halving else ()))
+    if sweep.halving and not (isinstance(data.get("rungs"), list) and all(
+            isinstance(r, dict) and isinstance(r.get("cells"), list) and isinstance(r.get("kept"), list)
+            for r in data["rungs"])):
+        raise GymlabError(f"{file}: a halving sweep's ranking lacks its rungs (each with cells and kept)")
     confirm = data.get("confirm")
     if confirm is None:
         return
@@ -300,7 +308,8 @@ def _score_table(sweep: Sweep, cells: list[dict[str, Any]]) -> pd.DataFrame:
                           "iqm_low": _pair(entry["iqm_ci"])[0], "iqm_high": _pair(entry["iqm_ci"])[1],
                           "mean": _float(entry["mean"]), "mean_low": _pair(entry["mean_ci"])[0],
                           "mean_high": _pair(entry["mean_ci"])[1],
-                          **{k: _float(entry[k]) for k in ("mean_all", "frac_unsolved", "frac_nonfinite")}}
+                          **{k: _float(entry[k]) for k in ("mean_all", "frac_unsolved", "frac_nonfinite")},
+                          **({k: int(entry[k]) for k in ("rung", "episodes")} if sweep.halving else {})}
         except (TypeError, ValueError) as exc:
             raise GymlabError(f"{file}: cell {name!r} has a bad score ({exc})") from None
     table = pd.DataFrame.from_dict(rows, orient="index").loc[list(sweep.cells)]

@@ -1,7 +1,8 @@
 """Reading a sweep folder (sweep.yaml, sweep.parquet, ranking.json, cells/) for figures and the report.
 
 Layout (docs/architecture.md, "a sweep folder"): `DIR/sweep.yaml` the resolved spec, `DIR/sweep.parquet`
-one row per (cell, run) with phase "search" or "confirm", `DIR/cells/<name>/` and `DIR/confirm/<name>/`
+one row per (cell, run) with phase "search" or "confirm" (with successive halving also "rungs": one per
+(cell, run, rung reached), and columns rung and episodes), `DIR/cells/<name>/` and `DIR/confirm/<name>/`
 ordinary results folders, `DIR/ranking.json` the sweep's scores (optional here: without it
 `stats.sweep_scores.read_ranking` computes them from sweep.parquet). Every problem is a one-line `GymlabError`.
 """
@@ -83,8 +84,15 @@ class Sweep:
         """The preset's value of a swept key (None if the base config does not hold it)."""
         return self.base.get(key.removeprefix("agent."))
 
+    @property
+    def halving(self) -> dict | None:
+        """Successive halving's plan (sweep.yaml "halving": eta, rungs, episodes, survivors), None without."""
+        plan = self.spec.get("halving")
+        return plan if isinstance(plan, dict) else None
+
     def phase_rows(self, phase: str) -> pd.DataFrame:
-        """The rows of one phase ("search" or "confirm")."""
+        """The rows of one phase ("search", "confirm", or with halving "rungs": every cell at every rung it
+        reached, scored on that rung's episodes)."""
         return self.rows[self.rows["phase"] == phase]
 
     def cell_dir(self, name: str, phase: str = "search") -> Path:
