@@ -1,5 +1,6 @@
 """Figures of a sweep folder (PNG and PDF): sensitivity per swept key, a heatmap of a two-key grid, the
-learning curves of the top cells, and for successive halving every cell's score at every rung. Read from sweep.yaml, sweep.parquet, ranking.json and cells/ only.
+learning curves of the top cells, and for successive halving every cell's score at every rung. Read from
+sweep.yaml, sweep.parquet, ranking.json and cells/ only.
 
 Sensitivity: converged length (IQM over a cell's runs, bootstrap 95% CI band: ranking.json's numbers,
 `stats.sweep_scores.read_ranking`) against the key's value, on a log axis where the key is a rate (its name
@@ -194,7 +195,8 @@ def rungs_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
     handles = [Line2D([], [], color=CHOSEN, marker="o", lw=1.6, label=f"chosen ({ranking.how_chosen})"),
                Line2D([], [], color="C0", marker="o", lw=1.6, label="reached the full budget"),
                Line2D([], [], color="0.55", marker="x", lw=0.8, label="stopped at this rung"),
-               Line2D([], [], color="k", ls=":", lw=0.9, label=f"solved: 100-episode mean {sign} {spec.solved_length:g}")]
+               Line2D([], [], color="k", ls=":", lw=0.9,
+                      label=f"solved: 100-episode mean {sign} {spec.solved_length:g}")]
     ax.set_xscale("log")
     ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xticks(plan["episodes"], labels=[str(x) for x in plan["episodes"]])
