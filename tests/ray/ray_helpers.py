@@ -34,6 +34,11 @@ SWEEPS = {
 }
 
 
+# A successive-halving sweep (4 cells, ETA 2, rungs of 2, 4 and 8 episodes) for the Ray sweep scenario.
+HALVING = ("reinforce", {"lr_policy": ["1e-3", "2e-3", "4e-3", "8e-3"]},
+           ["hidden=16", "runs=4", "episodes=8", "chunk_episodes=2"], {"halving": 2, "rungs": 3})
+
+
 def sweep_args(name: str) -> list[str]:
     """`gymlab sweep` arguments of SWEEPS[name] (quiet)."""
     algo, grid, sets = SWEEPS[name]

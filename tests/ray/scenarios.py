@@ -4,8 +4,9 @@
                                     and ROOT/partial-reinforce (started locally, killed) finished on Ray
     python scenarios.py kill ROOT   DQN on Ray (2 workers of 1 CPU) with its workers killed mid-unit (one
                                     by ray.kill, one by SIGKILL), then the same experiment not killed
-    python scenarios.py sweep ROOT  local sweeps, the same sweeps on Ray (2 workers of 2 CPUs), and
-                                    ROOT/partial-sweep (started locally, killed) finished on Ray
+    python scenarios.py sweep ROOT  local sweeps, the same sweeps on Ray (2 workers of 2 CPUs; one with
+                                    successive halving), and ROOT/partial-sweep (started locally,
+                                    killed) finished on Ray
     python scenarios.py sweep-kill ROOT   a DQN sweep on Ray (2 workers of 1 CPU) with both workers
                                     killed mid-unit, then the same sweep not killed
 
@@ -26,7 +27,7 @@ from gymlab import _jax_setup
 
 _jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout: 2 devices, like the workers
 
-from ray_helpers import SWEEPS, episodes_saved  # noqa: E402
+from ray_helpers import HALVING, SWEEPS, episodes_saved  # noqa: E402
 
 from gymlab.backends.local import open_backend  # noqa: E402
 from gymlab.backends.units import make_trainer  # noqa: E402
@@ -111,15 +112,24 @@ def logged_units(backend) -> list:
     return calls
 
 
+def halving_of(out: Path, backend=None) -> dict:
+    algo, grid, sets, halving = HALVING
+    return run_sweep(algo, "CartPole-v0", out, grid=grid, overrides=parse_set(sets), progress=False, quiet=True,
+                     backend=backend, **halving)
+
+
 def sweep(root: Path) -> dict:
     for name in ("dqn", "reinforce"):
         sweep_of(name, root / f"local-sweep-{name}")
+    halving_of(root / "local-halving")
     with open_backend("ray", num_cpus_per_unit=2, num_cpus=4, quiet=True) as backend:
         calls = logged_units(backend)
         units = {}
         for name in ("dqn", "reinforce"):
             sweep_of(name, root / f"ray-sweep-{name}", backend)
             units[name], calls[:] = list(calls), []
+        halving_of(root / "ray-halving", backend)
+        units["halving"], calls[:] = list(calls), []
         resumed_from = episodes_saved(root / "partial-sweep" / "groups" / "search-g0")
         sweep_of("reinforce", root / "partial-sweep", backend)
         return {"workers": workers_info(backend), "units": units, "resumed_units": calls, "resumed_from": resumed_from}

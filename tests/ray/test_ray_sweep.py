@@ -70,6 +70,20 @@ def test_a_sweep_on_ray_equals_the_local_backend_bit_for_bit(sweep_root, name):
     assert not (root / f"ray-sweep-{name}" / "groups" / "search-g0" / "checkpoint").exists()
 
 
+def test_a_halving_sweep_on_ray_equals_the_local_backend_bit_for_bit(sweep_root):
+    root, report = sweep_root
+    local, ray = root / "local-halving", root / "ray-halving"
+    groups = sorted(p.name for p in (ray / "groups").iterdir())
+    assert groups == ["search-r0-g0", "search-r1-g0", "search-r2-g0"]
+    # every rung's survivors went to the workers: 4 cells x 4 runs, then 2 cells, then 1 (units of whole cells)
+    batch = [max(b for _, b in call) for call in report["units"]["halving"]]
+    assert batch == sorted(batch, reverse=True) and set(batch) == {16, 8, 4}
+    for cell in (local / "cells").iterdir():
+        assert_same_results(cell, ray / "cells" / cell.name)
+    pd.testing.assert_frame_equal(pd.read_parquet(local / "sweep.parquet"), pd.read_parquet(ray / "sweep.parquet"))
+    assert (local / "ranking.json").read_text() == (ray / "ranking.json").read_text()
+
+
 def test_a_sweep_started_locally_and_killed_finishes_on_ray_bit_identical(sweep_root):
     root, report = sweep_root
     assert report["resumed_from"] == 4
