@@ -119,8 +119,8 @@ def _run_locked(exp_config: ExperimentConfig, out, progress, quiet, tb_out, back
     if status == "continue":
         _start_continuation(out, exp_config)
     carries, state = _load_checkpoint(out, carries)
-    if state.done:
-        say(f"resuming {out} at episode {state.done} of {episodes}")
+    if state.done:  # a folder seeded by a sweep's halving (sweeps/halving.py) has had no session yet
+        say(f"{'resuming' if state.sessions else 'continuing'} {out} at episode {state.done} of {episodes}")
     state.sessions += 1
     state.started_at = state.started_at or now()
     _write_metadata(out, exp_config, "running", state, state.wall_time_s, state.compile_time_s)

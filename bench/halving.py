@@ -1,0 +1,110 @@
+"""Successive halving against the full search it replaces: wall time, and whether it finds the same winner.
+
+    python bench/halving.py [--algo dqn] [--env CartPole-v0] [--cells 27] [--runs 10] [--episodes 270]
+                            [--chunk 30] [--eta 3] [--rungs 3] [--confirm 3] [--seed 7]
+
+Two `gymlab sweep` commands as a user runs them (subprocesses, each with a fresh on-disk compile cache, so
+compiles count), in one run: a random search of CELLS cells x RUNS runs to EPISODES episodes, and the same
+cells (the same seed draws the same values) with `--halving ETA --rungs N`; both with `--confirm K`, which
+re-runs the top K cells on the same fresh keys in both. Prints each command's wall time, its search phase
+alone (the wall minus its confirm groups' training, from the confirm cells' metadata.json), the ratios halving / full
+(goal: <= 0.4), and the winner check: the same confirmed best cell, or a paired P(improvement) of one
+confirmed best over the other whose 95% CI contains 0.5 (statistically indistinguishable).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pandas as pd
+
+SPACES = {  # the spaces of docs/tuning/*.yaml, trimmed to traced values (one compile group per rung)
+    "dqn": ["lr=log:2e-4:3e-3", "gamma=uniform:0.95:0.999", "tau=log:0.002:0.05", "eps_decay=uniform:0.99:0.9995",
+            "eps_end=log:0.001:0.05"],
+    "reinforce": ["lr_policy=log:5e-4:2e-2", "lr_value=log:5e-4:5e-2", "gamma=uniform:0.95:1.0"],
+}
+
+
+def sweep(args, out: Path, halving: bool) -> float:
+    """Wall seconds of one `gymlab sweep` into `out`."""
+    cmd = [sys.executable, "-c", "from gymlab import cli; cli.main()", "sweep", args.algo, args.env,
+           "--random", str(args.cells), *[a for s in SPACES[args.algo] for a in ("--space", s)],
+           "--runs", str(args.runs), "--episodes", str(args.episodes), "--seed", str(args.seed),
+           "--confirm", str(args.confirm), "--set", f"chunk_episodes={args.chunk}", "--out", str(out),
+           "--quiet", "--yes"]
+    if halving:
+        cmd += ["--halving", str(args.eta), "--rungs", str(args.rungs)]
+    env = dict(os.environ, GYMLAB_CACHE_DIR=str(out.parent / f"cache-{out.name}"))
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed:\n{proc.stderr[-3000:]}")
+    return wall
+
+
+def confirm_seconds(out: Path) -> float:
+    """Training wall time of the confirm phase's groups: each group's cells hold its wall time."""
+    total = 0.0
+    for group in (out / "groups").glob("confirm-g*"):
+        first = json.loads((group / "metadata.json").read_text())["cells"][0]
+        total += json.loads((out / "confirm" / first / "metadata.json").read_text())["wall_time_s"]
+    return total
+
+
+def winner_check(full: Path, halved: Path) -> str:
+    """Whether the two searches confirmed the same best cell, or a paired P(improvement) CI of one over the other."""
+    from gymlab.stats import core as stats
+    from gymlab.stats.sweep_scores import paired_poi_ci
+
+    best = [json.loads((p / "ranking.json").read_text())["confirm"]["confirmed_best"] for p in (full, halved)]
+    if best[0] == best[1]:
+        return f"winner: the same confirmed best cell in both: {best[0]}"
+    higher = json.loads((full / "ranking.json").read_text())["higher_is_better"]
+    runs = []
+    for folder, cell in zip((full, halved), best):
+        rows = pd.read_parquet(folder / "sweep.parquet")
+        mine = rows[(rows["phase"] == "confirm") & (rows["cell"] == cell)].sort_values("run")
+        runs.append(mine["converged_mean"].to_numpy(float))
+    poi = stats.probability_of_improvement(runs[1], runs[0], higher)
+    low, high = paired_poi_ci(runs[1], runs[0], higher)
+    verdict = "statistically indistinguishable" if low <= 0.5 <= high else "different"
+    return (f"winner: full search {best[0]}, halving {best[1]}; P(halving's best beats full's, paired confirm runs) = "
+            f"{poi:.2f} [{low:.2f}, {high:.2f}]: {verdict}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", default="dqn", choices=sorted(SPACES))
+    parser.add_argument("--env", default="CartPole-v0")
+    parser.add_argument("--cells", type=int, default=27)
+    parser.add_argument("--runs", type=int, default=10)
+    parser.add_argument("--episodes", type=int, default=270)
+    parser.add_argument("--chunk", type=int, default=30)
+    parser.add_argument("--eta", type=int, default=3)
+    parser.add_argument("--rungs", type=int, default=3)
+    parser.add_argument("--confirm", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=7)
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        full, halved = Path(tmp) / "full", Path(tmp) / "halving"
+        walls = {"full": sweep(args, full, False), "halving": sweep(args, halved, True)}
+        search = {"full": walls["full"] - confirm_seconds(full), "halving": walls["halving"] - confirm_seconds(halved)}
+        print(f"{args.algo} {args.env}: {args.cells} cells x {args.runs} runs x {args.episodes} episodes, "
+              f"--halving {args.eta} --rungs {args.rungs}, --confirm {args.confirm}")
+        for name in ("full", "halving"):
+            print(f"  {name:8s} wall {walls[name]:8.1f} s   search phase {search[name]:8.1f} s")
+        print(f"ratio halving / full: whole command {walls['halving'] / walls['full']:.3f}, "
+              f"search phase {search['halving'] / search['full']:.3f} (goal <= 0.4)")
+        print(winner_check(full, halved))
+
+
+if __name__ == "__main__":
+    main()
