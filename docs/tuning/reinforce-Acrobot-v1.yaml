@@ -8,7 +8,7 @@ seed: 19
 random: 27
 halving: 3
 rungs: 3
-confirm: 3
+confirm: 2
 space:
   lr_policy: log:5e-4:2e-2
   lr_value: log:5e-4:5e-2

@@ -27,8 +27,11 @@ COMMANDS: list[tuple[str, list[str]]] = [
     ("rf-ac", ["train", "reinforce", "Acrobot-v1", "--runs", "2", "--episodes", "2"]),
     ("dqn-cp", ["train", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "6", "--set", "chunk_episodes=3"]),
     ("dqn-ac", ["train", "dqn", "Acrobot-v1", "--runs", "2", "--episodes", "2"]),
-    ("rf-cp-tuned", ["train", "reinforce", "CartPole-v0", "--preset", "tuned", "--runs", "2", "--episodes", "3"]),
-    ("dqn-cp-tuned", ["train", "dqn", "CartPole-v0", "--preset", "tuned", "--runs", "2", "--episodes", "4"]),
+    # 0.2.1's `tuned` presets spelled out (issue 19 re-tuned them): REINFORCE's equalled the study's values
+    ("rf-cp-tuned", ["train", "reinforce", "CartPole-v0", "--runs", "2", "--episodes", "3", "--set", "gamma=1.0"]),
+    ("dqn-cp-tuned", ["train", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "4", *[
+        a for kv in ("gamma=0.99", "lr=1e-3", "lr_decay_updates=50000", "lr_end=0.0", "hidden=[128,128]",
+                     "memory_size=100000", "eps_end=0.01", "eps_decay=0.9995") for a in ("--set", kv)]]),
     ("host-dqn", ["train", "dqn", "gymnasium:CartPole-v0", "--runs", "2", "--episodes", "3", "--set", "lr=3e-4"]),
     ("sweep-rf", ["sweep", "reinforce", "CartPole-v0", "--grid", "lr_policy=1e-3,3e-3", "--runs", "2",
                   "--episodes", "4", "--confirm", "1"]),

@@ -88,8 +88,10 @@ def presets(
     for i, row in enumerate(rows):  # plain text: rich's tables would double the start-up time
         print_plain_table(("\n" if i else "") + f"{row['algo']} {row['env']}: preset {row['preset']!r}",
                           ("key", "value", "source"),
-                          [(key, str(value), str(row.get("sources", {}).get(key, "")))
-                           for key, value in row["values"].items()])
+                          [(key, str(value), str(row["experiment_sources"][key]))
+                           for key, value in row["experiment"].items()]
+                          + [(key, str(value), str(row.get("sources", {}).get(key, "")))
+                             for key, value in row["values"].items()])
 
 
 def register(app: typer.Typer) -> None:

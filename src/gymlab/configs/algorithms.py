@@ -75,4 +75,5 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
 
     resolved = name or presets.DEFAULT_PRESET
     preset = presets.get_preset(algo, env_id, name)
-    return resolved, dict(preset) if isinstance(preset, dict) else dataclasses.asdict(preset)
+    values = dict(preset) if isinstance(preset, dict) else dataclasses.asdict(preset)
+    return resolved, {**presets.experiment_values(algo, env_id, name), **values}

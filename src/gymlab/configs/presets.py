@@ -108,6 +108,17 @@ _tuned(
 )
 
 
+# (algo, env, preset) -> {experiment key: (value, source)}: a preset's own budget (the study gives none,
+# so `study` keeps the experiment defaults; a `tuned` preset is measured within its budget)
+_EXPERIMENT: dict[tuple[str, str, str], dict[str, tuple[Any, str]]] = {}
+
+
+def experiment_values(algo: str, env_id: str, name: str | None = None) -> dict[str, Any]:
+    """The experiment keys a preset sets (e.g. {"episodes": 450}); {} for most."""
+    _entries(algo, env_id, name)  # the preset exists
+    return {k: v for k, (v, _) in _EXPERIMENT.get((algo, env_id, name or DEFAULT_PRESET), {}).items()}
+
+
 def _config_cls(algo: str):
     from gymlab import agents
 
@@ -130,8 +141,9 @@ def get_preset(algo: str, env_id: str, name: str | None = None) -> Any:
 
 
 def list_presets() -> list[dict[str, Any]]:
-    """Every preset: {"algo", "env", "preset", "values": {field: value}, "sources": {field: note}}, with
-    all Config fields (those the preset does not set say why their default stands)."""
+    """Every preset: {"algo", "env", "preset", "values": {field: value}, "sources": {field: note},
+    "experiment": {key: value}, "experiment_sources": {key: note}}, with all Config fields (those the preset
+    does not set say why their default stands) and the experiment keys it sets (its episode budget)."""
     rows = []
     for (algo, env_id, name), entries in sorted(_PRESETS.items()):
         cfg = get_preset(algo, env_id, name)
@@ -140,5 +152,8 @@ def list_presets() -> list[dict[str, Any]]:
             k: entries[k][1] if k in entries else _DEFAULT_SOURCES.get(k, "Config default")
             for k in values
         }
-        rows.append({"algo": algo, "env": env_id, "preset": name, "values": values, "sources": sources})
+        experiment = _EXPERIMENT.get((algo, env_id, name), {})
+        rows.append({"algo": algo, "env": env_id, "preset": name, "values": values, "sources": sources,
+                     "experiment": {k: v for k, (v, _) in experiment.items()},
+                     "experiment_sources": {k: note for k, (_, note) in experiment.items()}})
     return rows

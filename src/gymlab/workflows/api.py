@@ -196,6 +196,8 @@ def sweep(
     episodes: int | None = None,
     seed: int | None = None,
     confirm: int = 0,
+    halving: int = 0,
+    rungs: int | None = None,
     yes: bool = False,
     backend: str = "local",
     address: str | None = None,
@@ -220,6 +222,8 @@ def sweep(
         preset: named values shared by every cell (`gymlab presets`); None is "study".
         runs, episodes, seed: per cell (same run keys in every cell); None keeps the preset's / defaults.
         confirm: re-train the top `confirm` cells on fresh run keys and confirm the best.
+        halving, rungs: successive halving with this ETA (>= 2) over `rungs` rungs (default 3), as
+            `gymlab sweep --halving ETA --rungs N`; 0: every cell trains to the full budget.
         yes: allow more cells than the limit (64).
         backend, address, num_cpus_per_unit: where the compile groups train, as `gymlab sweep
             --backend local|ray --address HOST:PORT --num-cpus-per-unit N`.
@@ -235,13 +239,15 @@ def sweep(
 
     _configure_jax()  # before resolving imports the agents, and so JAX
     with user_errors():
-        for name, value in (("random", random), ("confirm", confirm)):
+        for name, value in (("random", random), ("confirm", confirm), ("halving", halving)) + (
+                (("rungs", rungs),) if rungs is not None else ()):
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise GymlabError(f"{name} must be a whole number >= 0, got {value!r}")
         resolved = sweep_mod.resolve(
             algo, env, grid=_sweep_grid(grid), random=random, space=_sweep_space(space), preset=preset,
             overrides=[(key, _plain(value)) for key, value in overrides.items()],
-            runs=_plain(runs), episodes=_plain(episodes), seed=_plain(seed), confirm=confirm, yes=yes)
+            runs=_plain(runs), episodes=_plain(episodes), seed=_plain(seed), confirm=confirm, yes=yes,
+            halving=halving, rungs=rungs)
         folder = Path(out) if out is not None else _new_folder(f"sweep-{algo}", env)
         with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
             made = sweep_mod.execute(resolved, folder, progress=not quiet, quiet=quiet, backend=where)
