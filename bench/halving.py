@@ -1,7 +1,7 @@
 """Successive halving against the full search it replaces: wall time, and whether it finds the same winner.
 
-    python bench/halving.py [--algo dqn] [--env CartPole-v0] [--cells 27] [--runs 10] [--episodes 270]
-                            [--chunk 30] [--eta 3] [--rungs 3] [--confirm 3] [--seed 7]
+    python bench/halving.py [--algo reinforce] [--env CartPole-v0] [--cells 27] [--runs 10] [--episodes 500]
+                            [--chunk 50] [--eta 3] [--rungs 3] [--confirm 3] [--seed 7]
 
 Two `gymlab sweep` commands as a user runs them (subprocesses, each with a fresh on-disk compile cache, so
 compiles count), in one run: a random search of CELLS cells x RUNS runs to EPISODES episodes, and the same
@@ -82,12 +82,12 @@ def winner_check(full: Path, halved: Path) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--algo", default="dqn", choices=sorted(SPACES))
+    parser.add_argument("--algo", default="reinforce", choices=sorted(SPACES))
     parser.add_argument("--env", default="CartPole-v0")
     parser.add_argument("--cells", type=int, default=27)
     parser.add_argument("--runs", type=int, default=10)
-    parser.add_argument("--episodes", type=int, default=270)
-    parser.add_argument("--chunk", type=int, default=30)
+    parser.add_argument("--episodes", type=int, default=500)
+    parser.add_argument("--chunk", type=int, default=50)
     parser.add_argument("--eta", type=int, default=3)
     parser.add_argument("--rungs", type=int, default=3)
     parser.add_argument("--confirm", type=int, default=3)

@@ -76,6 +76,23 @@ def test_preset_listing_has_a_source_for_every_value():
         assert set(row["values"]) == set(row["sources"])
         assert all(row["sources"].values())
         if row["preset"] == "tuned":
-            assert any("bench/train.py learn" in s for s in row["sources"].values())
+            assert any("gymlab train" in s and "--preset tuned --runs 20" in s for s in row["sources"].values())
     with pytest.raises(ValueError, match="no preset 'best' for dqn on CartPole-v0; known:"):
         presets.get_preset("dqn", "CartPole-v0", "best")
+
+
+def test_tuned_presets_carry_their_episode_budget_and_name_their_search():
+    from gymlab.configs.experiment import resolve_config
+
+    rows = [r for r in presets.list_presets() if r["preset"] == "tuned"]
+    assert {(r["algo"], r["env"]) for r in rows} == {(a, e) for a in ("reinforce", "dqn")
+                                                    for e in ("CartPole-v0", "Acrobot-v1")}
+    for row in rows:
+        budget = row["experiment"]["episodes"]
+        assert "docs/tuning.md" in row["experiment_sources"]["episodes"]
+        assert resolve_config(row["algo"], row["env"], preset="tuned").episodes == budget
+        assert resolve_config(row["algo"], row["env"], preset="tuned", overrides=[("episodes", "7")]).episodes == 7
+        study = presets.get_preset(row["algo"], row["env"], "study")
+        changed = [k for k, v in row["values"].items() if getattr(study, k) != v]
+        assert changed and all("docs/tuning.md" in row["sources"][k] for k in changed)
+    assert resolve_config("dqn", "CartPole-v0").episodes == 1000  # the study preset keeps the defaults

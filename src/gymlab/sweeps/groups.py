@@ -92,5 +92,7 @@ def _write_cells(configs: list[ExperimentConfig], outs: list[Path], folder: Path
         cell_boundary = None if boundary is None else ({k: v[part] for k, v in boundary[0].items()}, boundary[1])
         runner.finish_folder(cell_out, cfg, trainer, jax.tree.map(lambda x: x[part], carries), cell_state,
                              cell_boundary, wall, compile_s)
-    _io.write_json(folder / "metadata.json", {"status": "complete", "cells": list(group.cells)})
+    _io.write_json(folder / "metadata.json", {"status": "complete", "cells": list(group.cells), "runs": group.runs,
+                                              "episodes": group.episodes, "wall_time_s": round(wall, 3),
+                                              "compile_time_s": round(compile_s, 3)})
     shutil.rmtree(folder / runner.CHECKPOINT_DIR, ignore_errors=True)
