@@ -1,8 +1,9 @@
 """Named hyperparameter presets per (algorithm, environment), each value with where it comes from.
 
 `study` (the default) is exactly the study's hyperparameters, even where they fail; where the study is
-silent the standard choice is taken and said so. `tuned` is measured in gymlab to solve the task; its
-notes give the command that measured it.
+silent the standard choice is taken and said so. `tuned` is what gymlab's own random search with
+successive halving chose (the spec files in docs/tuning/, the evidence in docs/tuning.md), with its
+episode budget, confirmed with 20 runs on fresh keys; every value's note says so.
 """
 
 from __future__ import annotations
@@ -13,7 +14,6 @@ from typing import Any
 DEFAULT_PRESET = "study"
 STUDY = "the study (000_57967d32df23fedf)"
 TUTORIAL = "PyTorch DQN tutorial (the study's [5])"
-LEARN = "python bench/train.py learn"
 
 # (algo, env, preset) -> {field: (value, source)}; fields not named keep the Config default, whose
 # source is given in _DEFAULT_SOURCES.
@@ -70,44 +70,6 @@ _DEFAULT_SOURCES = {
 }
 
 
-def _tuned(algo: str, env_id: str, measured: str, changes: dict[str, tuple[Any, str]]) -> None:
-    """Register preset "tuned" for (algo, env_id): the study preset with `changes`; every value's note
-    ends with the measurement `measured`."""
-    study = _PRESETS[algo, env_id, "study"]
-    entries = {k: (v, f"{note}; kept in tuned") for k, (v, note) in study.items()}
-    entries |= {k: (v, f"tuned: {note}") for k, (v, note) in changes.items()}
-    _PRESETS[algo, env_id, "tuned"] = {k: (v, f"{note}; measured: {measured}") for k, (v, note) in entries.items()}
-
-
-_tuned(
-    "reinforce", "CartPole-v0",
-    f"`{LEARN} reinforce CartPole-v0 tuned --runs 20 --episodes 1000`: all 20 runs reach a 100-episode mean "
-    "of >= 195 (first at episodes 427-847), last-100 means 190-200",
-    {},
-)
-_tuned(
-    "dqn", "CartPole-v0",
-    f"`{LEARN} dqn CartPole-v0 tuned --runs 16 --episodes 500` (seed 0): all 16 runs reach a 100-episode "
-    "mean >= 195 (first at episodes 227-451); last-100 mean 175.7, 12/16 runs >= 195, 2 runs collapse late "
-    "(32.9, 9.6): DQN on CartPole stays fragile. Re-measured after the key-split change (30b815d) as the "
-    "`tuned` variant of `gymlab reproduce` (5 runs x 500 episodes): 5/5 runs solve, last-100 mean 187.8 +- 27.2. "
-    "Re-measured with the PyTorch-equal AdamW/AMSGrad and sampling without replacement (issue 9), the same "
-    "reproduce variant: 4/5 runs solve, last-100 mean 166.6 +- 73.6, 95% CI [67.95, 200]",
-    {
-        "gamma": (0.99, "PERF-NOTES: gamma 0.99 instead of 1 bounds Q (<= 100) instead of letting it grow"),
-        "lr": (1e-3, "PERF-NOTES: lr 5e-4 to 1e-3 learns within a few hundred episodes"),
-        "lr_decay_updates": (50_000, "lr falls linearly to 0 over 50k updates: without it runs that solve "
-                             "later collapse as Q overshoots 1/(1-gamma) (measured; constant lr: 2-4/8 solved)"),
-        "lr_end": (0.0, "see lr_decay_updates; lr_end 1e-5 still let 1-2 of 8 runs collapse"),
-        "hidden": ((128, 128), "the PyTorch tutorial's width; with 64 units 2 of 16 runs stalled (seeds 0 and 1)"),
-        "memory_size": (100_000, "larger than a run's steps: early failures stay in the memory"),
-        "eps_end": (0.01, "exploring at 5% at the end is what makes the study's runs collapse"),
-        "eps_decay": (0.9995, "slower decay (floor after ~9k steps): with 0.999, 2 of 16 runs (seeds 0, 1) "
-                      "never reached the goal"),
-    },
-)
-
-
 # (algo, env, preset) -> {experiment key: (value, source)}: a preset's own budget (the study gives none,
 # so `study` keeps the experiment defaults; a `tuned` preset is measured within its budget)
 _EXPERIMENT: dict[tuple[str, str, str], dict[str, tuple[Any, str]]] = {}
@@ -117,6 +79,29 @@ def experiment_values(algo: str, env_id: str, name: str | None = None) -> dict[s
     """The experiment keys a preset sets (e.g. {"episodes": 450}); {} for most."""
     _entries(algo, env_id, name)  # the preset exists
     return {k: v for k, (v, _) in _EXPERIMENT.get((algo, env_id, name or DEFAULT_PRESET), {}).items()}
+
+
+def _tuned(algo: str, env_id: str, search: str, episodes: int, values: dict[str, Any], confirmed: str) -> None:
+    """Register preset "tuned" for (algo, env_id): the study preset with the `values` that gymlab's own
+    search `search` (a spec in docs/tuning/) chose, trained `episodes` episodes; `confirmed` is its
+    20-run confirmation on fresh keys. docs/tuning.md holds the search's space, rungs, cost and ranking."""
+    where = f"the search docs/tuning/{search}.yaml (docs/tuning.md); confirmed: {confirmed}"
+    study = _PRESETS[algo, env_id, "study"]
+    entries = {k: (v, f"{note}; kept in tuned") for k, (v, note) in study.items() if k not in values}
+    entries |= {k: (v, f"tuned: chosen by {where}") for k, v in values.items()}
+    _PRESETS[algo, env_id, "tuned"] = entries
+    _EXPERIMENT[algo, env_id, "tuned"] = {"episodes": (episodes, f"tuned: the budget of {where}")}
+
+
+_tuned("reinforce", "CartPole-v0", "reinforce-CartPole-v0-focused", 800,
+       {"lr_policy": 0.00782603, "lr_value": 0.0361864, "gamma": 0.982274, "hidden": (64,)},
+       "`gymlab train reinforce CartPole-v0 --preset tuned --runs 20 --seed 2026`: 20/20 runs solve (a "
+       "100-episode mean >= 195), in 244 episodes (median; quartiles 221-297; the study preset 620), 16/20 "
+       "also end so (last-100 mean >= 195); converged 196.75 +- 5.04, 95% CI [193.92, 198.45]")
+_tuned("dqn", "CartPole-v0", "dqn-CartPole-v0", 450,
+       {"lr": 0.000611237, "gamma": 0.972142, "tau": 0.0209083, "eps_decay": 0.997117, "eps_end": 0.00783231,
+        "grad_clip_max": 81.7091, "memory_size": 10000, "lr_decay_updates": 30000, "hidden": (128, 128)},
+       "PROVISIONAL")
 
 
 def _config_cls(algo: str):

@@ -144,7 +144,8 @@ def sensitivity_figure(sweep: Sweep, key: str, ranking: Ranking | None = None) -
     handles = _marks(ax, sweep, key, ranking, positions, log, numeric)
     if log:
         ax.set_xscale("log")
-        ax.xaxis.set_minor_formatter(NullFormatter())
+        if not (random and numeric):  # a random search keeps matplotlib's own (minor) tick labels
+            ax.xaxis.set_minor_formatter(NullFormatter())
     names_at = {x: lab for lab, x in positions.items()}
     if not (random and numeric):  # a random search's values are too many and too close to label each
         ax.set_xticks(ticks, labels=[names_at[t] for t in ticks], rotation=30 if len(ticks) > 6 else 0)

@@ -45,7 +45,7 @@ def search(spec: dict[str, Any], out: Path, higher: bool, progress: bool, quiet:
         rung_spec = dict(spec, episodes=episodes)
         if rung == 0:
             groups.train_cells(rung_spec, out, "search", alive, spec["seed"], progress, quiet, where,
-                                group_prefix="search-r0")
+                              group_prefix="search-r0")
         else:
             _continue_rung(rung_spec, out, rung, alive, plan["episodes"][rung - 1], progress, quiet, where)
         rung_frames.append(rung_rows(spec, out, alive, rung, episodes))
