@@ -89,3 +89,20 @@ def test_ties_go_to_the_faster_learner():
                           "finite": True} for c, m in (("slow", 120.0), ("fast", 160.0)) for r in range(3)])
     cells = [{"name": "slow", "values": {}}, {"name": "fast", "values": {}}]
     assert [s["cell"] for s in sweep_scores.rank_cells(tied, cells, True)] == ["fast", "slow"]
+
+
+def test_rank_by_mean_counts_the_runs_that_iqm_sets_aside():
+    # "stuck": 3 of 4 runs at 200, one that never learned; "steady": all four at 190
+    rows4 = rows({"stuck": [200, 200, 200, 10], "steady": [190, 190, 190, 190]}, 0)
+    cells = [{"name": "stuck", "values": {}}, {"name": "steady", "values": {}}]
+    assert [s["cell"] for s in sweep_scores.rank_cells(rows4, cells, True)] == ["stuck", "steady"]
+    assert [s["cell"] for s in sweep_scores.rank_cells(rows4, cells, True, by="mean")] == ["steady", "stuck"]
+    plan = {"eta": 2, "rungs": 2, "episodes": [2, 4], "survivors": [2, 1]}
+    ranking = sweep_scores.halving_ranking(rows4, cells, True, plan, by="mean")
+    assert ranking["rank_by"] == "mean" and ranking["rungs"][0]["kept"] == ["steady"]
+    assert "rank_by" not in sweep_scores.search_ranking(rows4, cells, True)  # the default is not written
+
+
+def test_an_unknown_rank_by_is_refused(capsys, tmp_path):
+    assert_refused(["sweep", "reinforce", "CartPole-v0", "--grid", "lr_policy=1e-3,2e-3", "--rank-by", "median",
+                    "--quiet"], "--rank-by takes iqm or mean", capsys, tmp_path / "out")

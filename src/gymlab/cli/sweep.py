@@ -50,6 +50,10 @@ def register(app: typer.Typer) -> None:
                                                   "budget (ETA >= 2; 0: off).")] = 0,
         rungs: Annotated[int | None, typer.Option("--rungs", metavar="N",
                                                   help="Rungs of --halving (default 3).")] = None,
+        rank_by: Annotated[str | None, typer.Option("--rank-by", metavar="iqm|mean",
+                                                    help="What ranks the cells (and picks halving's survivors): "
+                                                         "the IQM over runs (default; robust to outlying runs) "
+                                                         "or the mean (counts every run).")] = None,
         yes: Annotated[bool, typer.Option("--yes", help="Allow more cells than the limit.")] = False,
         out: Annotated[Path | None, typer.Option(help="Sweep folder (default results/sweep-ALGO-ENV). "
                                                       "Rerunning the same command on it resumes.")] = None,
@@ -71,7 +75,7 @@ def register(app: typer.Typer) -> None:
             algo, env, grid=sweep_spec.parse_grid(grid or []), random=random,
             space=sweep_spec.parse_space(space or []), preset=preset, config_file=config,
             overrides=parse_set(set_ or []), runs=runs, episodes=episodes, seed=seed, spec_file=spec,
-            confirm=confirm, yes=yes, halving=halving, rungs=rungs)
+            confirm=confirm, yes=yes, halving=halving, rungs=rungs, rank_by=rank_by)
         with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
             made = sweep_mod.execute(resolved, out or Path("results") / f"sweep-{algo}-{env}",
                                      progress=not json_out, quiet=quiet, backend=where)

@@ -123,7 +123,8 @@ def sweep_section(sweep: Sweep, fig_dir: Path, band: str = "std") -> tuple[list[
              "runs (a run that went non-finite keeps the lengths it played, so instability costs the cell): IQM "
              "(mean of the middle 50%) and mean, each with a bootstrap 95% CI; the mean length over all episodes "
              "(low for CartPole / high for Acrobot: too slow); the fractions of the runs that never solved and "
-             f"that went non-finite (unstable). Ranked by IQM, {goal} is better (scores from {ranking.source})."),
+             f"that went non-finite (unstable). Ranked by {'the mean' if sweep.rank_by == 'mean' else 'IQM'}, "
+             f"{goal} is better (scores from {ranking.source})."),
         *([Para(halving_text(sweep, ranking))] if sweep.halving else []),
         Table(["rank", "cell", *sweep.keys, "finite runs", "IQM [95% CI]", "mean [95% CI]", "mean over all episodes",
                "frac never solved", "frac non-finite", *(["rung (episodes)"] if sweep.halving else [])],

@@ -8,7 +8,8 @@ costs a cell instead of being filtered out; frac_nonfinite says how often it hap
 Per cell: IQM (mean of the middle 50 %, rliable's definition: `stats.iqm`) and mean of converged_mean
 with seeded BCa bootstrap 95 % CIs (`stats.bootstrap_ci`; the mean's with the standard library's normal,
 as summary.json's, the IQM's with scipy's, as 0.2.1 computed them), mean_all, frac_unsolved,
-frac_nonfinite; cells ranked by IQM (then mean) in the env's better direction. The confirmation re-runs
+frac_nonfinite; cells ranked by IQM (then mean; `--rank-by mean` the other way round) in the env's
+better direction. The confirmation re-runs
 the top cells on fresh keys and reports the confirmed best with its CI and the probability of
 improvement (`stats.probability_of_improvement`) over the runner-up, with a paired bootstrap CI (the
 confirmed cells share their run keys, so run i of each is resampled together).
@@ -36,6 +37,7 @@ from gymlab.store.files import json_safe
 from gymlab.store.sweep_folder import RANKING_FILE, Sweep
 
 POI_RESAMPLES = 2000
+RANK_BY = ("iqm", "mean")  # what ranks the cells (`gymlab sweep --rank-by`)
 
 
 def run_rows(records: pd.DataFrame, env_id: str, cell: str, phase: str, values: dict[str, Any]) -> pd.DataFrame:
@@ -76,15 +78,19 @@ def cell_scores(rows: pd.DataFrame, seed: int = stats.BOOTSTRAP_SEED) -> dict[st
     }
 
 
-def rank_cells(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool) -> list[dict[str, Any]]:
-    """Every cell of `cells` ({name, values}) with its scores and rank (1 = best), best first."""
+def rank_cells(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
+               by: str = "iqm") -> list[dict[str, Any]]:
+    """Every cell of `cells` ({name, values}) with its scores and rank (1 = best), best first: by `by`
+    (RANK_BY: the IQM, robust to a quarter of outlying runs, or the mean, which counts every run, such as
+    those that never learn), then the other, then the mean over all episodes."""
     scored = []
     for cell in cells:
         mine = rows[rows["cell"] == cell["name"]]
         scored.append({"cell": cell["name"], "values": cell["values"], **cell_scores(mine)})
     sign = 1.0 if higher_is_better else -1.0
     # ties (CartPole's many cells at 200) go to the faster learner: mean length over all episodes
-    scored.sort(key=lambda s: (-sign * _num(s["iqm"]), -sign * _num(s["mean"]), -sign * _num(s["mean_all"]),
+    other = "mean" if by == "iqm" else "iqm"
+    scored.sort(key=lambda s: (-sign * _num(s[by]), -sign * _num(s[other]), -sign * _num(s["mean_all"]),
                                s["cell"]))
     for rank, s in enumerate(scored, start=1):
         s["rank"] = rank
@@ -97,10 +103,10 @@ def _num(x: float) -> float:
 
 
 def confirmation(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
-                 seed: int = stats.BOOTSTRAP_SEED) -> dict[str, Any]:
+                 seed: int = stats.BOOTSTRAP_SEED, by: str = "iqm") -> dict[str, Any]:
     """The confirm phase: the confirmed cells ranked on their fresh runs, the best, and its probability
     of improvement over the runner-up with a paired bootstrap CI (None without a runner-up)."""
-    ranked = rank_cells(rows, cells, higher_is_better)
+    ranked = rank_cells(rows, cells, higher_is_better, by)
     best = ranked[0]
     out: dict[str, Any] = {"cells": ranked, "confirmed_best": best["cell"], "confirmed_best_values": best["values"],
                            "iqm": best["iqm"], "iqm_ci": best["iqm_ci"], "mean": best["mean"],
@@ -127,19 +133,25 @@ def paired_poi_ci(x: np.ndarray, y: np.ndarray, higher_is_better: bool, seed: in
                                 n_resamples, stats.CONFIDENCE, seed)
 
 
-def search_ranking(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool) -> dict[str, Any]:
+def search_ranking(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
+                   by: str = "iqm") -> dict[str, Any]:
     """ranking.json of the search phase's rows, its confirm phase still None."""
-    return {"metric": "converged_mean", "higher_is_better": higher_is_better,
-            "cells": rank_cells(rows, cells, higher_is_better), "confirm": None}
+    return {"metric": "converged_mean", "higher_is_better": higher_is_better, **_by(by),
+            "cells": rank_cells(rows, cells, higher_is_better, by), "confirm": None}
+
+
+def _by(by: str) -> dict[str, str]:
+    """ranking.json's "rank_by", written only when it is not the default IQM."""
+    return {} if by == "iqm" else {"rank_by": by}
 
 
 def halving_ranking(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
-                    halving: dict[str, Any]) -> dict[str, Any]:
+                    halving: dict[str, Any], by: str = "iqm") -> dict[str, Any]:
     """ranking.json of a successive-halving search from its "rungs" rows (one per cell, run and rung the
     cell reached, scored on its first `episodes` of that rung): every rung ranked with the cells it kept,
     and the search's ranking (`search_ranking`'s keys): the last rung's cells first, then those stopped at
     each earlier rung, each cell with the rung it reached and its scores there."""
-    rungs = rung_selection(rung_rows, cells, higher_is_better, halving)
+    rungs = rung_selection(rung_rows, cells, higher_is_better, halving, by)
     ordered: list[dict[str, Any]] = []
     for entry in reversed(rungs):
         stopped = [s for s in entry["cells"] if s["cell"] in entry["kept"]] if entry is rungs[-1] else [
@@ -147,12 +159,13 @@ def halving_ranking(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher
         ordered += [dict(s, rung=entry["rung"], episodes=entry["episodes"]) for s in stopped]
     for rank, s in enumerate(ordered, start=1):
         s["rank"] = rank
-    return {"metric": "converged_mean", "higher_is_better": higher_is_better, "cells": ordered, "confirm": None,
+    return {"metric": "converged_mean", "higher_is_better": higher_is_better, **_by(by), "cells": ordered,
+            "confirm": None,
             "halving": {k: halving[k] for k in ("eta", "rungs", "episodes", "survivors")}, "rungs": rungs}
 
 
 def rung_selection(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
-                   halving: dict[str, Any]) -> list[dict[str, Any]]:
+                   halving: dict[str, Any], by: str = "iqm") -> list[dict[str, Any]]:
     """Successive halving's selections, for every rung the rows hold: {"rung", "episodes", "cells" (the
     cells still in, ranked by `rank_cells` on that rung's rows), "kept" (the best ceil(n / eta), all at the
     last rung)}. The one rule: the sweep computes the survivors with it and the report reads them back."""
@@ -161,7 +174,7 @@ def rung_selection(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher_
         mine = rung_rows[rung_rows["rung"] == rung]
         if mine.empty:
             break
-        ranked = rank_cells(mine, alive, higher_is_better)
+        ranked = rank_cells(mine, alive, higher_is_better, by)
         keep = len(alive) if rung == len(halving["episodes"]) - 1 else math.ceil(len(alive) / halving["eta"])
         kept = {s["cell"] for s in ranked[:keep]}
         out.append({"rung": rung, "episodes": episodes, "cells": ranked, "kept": [c["name"] for c in alive
@@ -171,9 +184,9 @@ def rung_selection(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher_
 
 
 def confirm_phase(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool, k: int,
-                  seed: int | None) -> dict[str, Any]:
+                  seed: int | None, by: str = "iqm") -> dict[str, Any]:
     """ranking.json's "confirm": the confirm phase's `k` and run seed, and its `confirmation`."""
-    return {"k": k, "seed": seed, **confirmation(rows, cells, higher_is_better)}
+    return {"k": k, "seed": seed, **confirmation(rows, cells, higher_is_better, by=by)}
 
 
 def format_ranking(ranking: dict[str, Any]) -> str:
@@ -247,15 +260,15 @@ def read_ranking(sweep: Sweep) -> Ranking:
 def computed_ranking(sweep: Sweep) -> dict[str, Any]:
     """What the sweep writes into ranking.json, from its sweep.parquet rows (the confirm phase's cells are
     those with confirm rows, its seed the one in their folders' config.yaml)."""
-    higher = stats.higher_is_better(sweep.env_spec)
+    higher, by = stats.higher_is_better(sweep.env_spec), sweep.rank_by
     if sweep.halving:
-        ranking = halving_ranking(sweep.phase_rows("rungs"), sweep.spec["cells"], higher, sweep.halving)
+        ranking = halving_ranking(sweep.phase_rows("rungs"), sweep.spec["cells"], higher, sweep.halving, by)
     else:
-        ranking = search_ranking(sweep.phase_rows("search"), sweep.spec["cells"], higher)
+        ranking = search_ranking(sweep.phase_rows("search"), sweep.spec["cells"], higher, by)
     rows = sweep.phase_rows("confirm")
     if not rows.empty:
         chosen = [c for c in sweep.spec["cells"] if str(c["name"]) in set(rows["cell"])]
-        ranking["confirm"] = confirm_phase(rows, chosen, higher, sweep.spec.get("confirm"), sweep.confirm_seed())
+        ranking["confirm"] = confirm_phase(rows, chosen, higher, sweep.spec.get("confirm"), sweep.confirm_seed(), by)
     return json_safe(ranking)
 
 

@@ -90,6 +90,11 @@ class Sweep:
         plan = self.spec.get("halving")
         return plan if isinstance(plan, dict) else None
 
+    @property
+    def rank_by(self) -> str:
+        """What ranks the cells: "iqm" (the default) or "mean" (sweep.yaml "rank_by")."""
+        return str(self.spec.get("rank_by", "iqm"))
+
     def phase_rows(self, phase: str) -> pd.DataFrame:
         """The rows of one phase ("search", "confirm", or with halving "rungs": every cell at every rung it
         reached, scored on that rung's episodes)."""

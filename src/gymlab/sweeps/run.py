@@ -54,7 +54,8 @@ def resolve(algo: str, env: str, *, grid: dict[str, list[Any]] | None = None, ra
             space: dict[str, str] | None = None, preset: str | None = None, config_file: str | Path | None = None,
             overrides: list[tuple[str, Any]] | dict | None = None, runs: int | None = None,
             episodes: int | None = None, seed: int | None = None, spec_file: str | Path | None = None,
-            confirm: int = 0, yes: bool = False, halving: int = 0, rungs: int | None = None) -> dict[str, Any]:
+            confirm: int = 0, yes: bool = False, halving: int = 0, rungs: int | None = None,
+            rank_by: str | None = None) -> dict[str, Any]:
     """The resolved, checked spec of `run_sweep`'s arguments (nothing is run or written); `halving` ETA
     (with `rungs`) makes the search successive halving (sweeps/halving.py)."""
     sets = list(overrides.items()) if isinstance(overrides, dict) else list(overrides or [])
@@ -63,7 +64,7 @@ def resolve(algo: str, env: str, *, grid: dict[str, list[Any]] | None = None, ra
         algo=algo, env=env, preset=preset, config_file=None if config_file is None else str(config_file),
         overrides=sets, grid={k if isinstance(k, str) else ",".join(k): list(v) for k, v in (grid or {}).items()},
         random=random, space=dict(space or {}),
-        confirm=confirm, yes=yes, halving=halving, rungs=rungs)
+        confirm=confirm, yes=yes, halving=halving, rungs=rungs, rank_by=rank_by)
     if spec_file is not None:
         request = spec_mod.load_spec_file(spec_file, request)
     return spec_mod.resolve_spec(request)
@@ -81,20 +82,20 @@ def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet:
         if _check_folder(out, spec) == "new":
             _io.write_yaml(out / SPEC_FILE, spec)
         adopted = adopt_cells(spec, out, adopt)
-        higher = stats.higher_is_better(get_spec(spec["env"]))
+        higher, by = stats.higher_is_better(get_spec(spec["env"])), spec.get("rank_by", "iqm")
         rung_rows = None
         if spec.get("halving"):
             rows, rung_rows = halving.search(spec, out, higher, progress, quiet, backend)
-            ranking = sweep_score.halving_ranking(rung_rows, spec["cells"], higher, spec["halving"])
+            ranking = sweep_score.halving_ranking(rung_rows, spec["cells"], higher, spec["halving"], by)
         else:
             rows = train_phase(spec, out, "search", spec["cells"], spec["seed"], progress, quiet, backend)
-            ranking = sweep_score.search_ranking(rows, spec["cells"], higher)
+            ranking = sweep_score.search_ranking(rows, spec["cells"], higher, by)
         if spec["confirm"]:
             top = {s["cell"] for s in ranking["cells"][: spec["confirm"]]}
             chosen = [c for c in spec["cells"] if c["name"] in top]
             confirm_rows = train_phase(spec, out, "confirm", chosen, confirm_seed(spec), progress, quiet, backend)
             ranking["confirm"] = sweep_score.confirm_phase(confirm_rows, chosen, higher, spec["confirm"],
-                                                           confirm_seed(spec))
+                                                           confirm_seed(spec), by)
             rows = pd.concat([rows, confirm_rows], ignore_index=True)
         if rung_rows is not None:
             rows = pd.concat([rows, rung_rows], ignore_index=True)

@@ -28,7 +28,7 @@ from gymlab.errors import ExperimentError
 MAX_CELLS = 64  # more cells than this need an explicit yes (--yes)
 CONFIRM_SEED_OFFSET = 1_000_003  # confirm runs use seed + this: keys disjoint from the search's
 SPEC_KEYS = ("algo", "env", "preset", "config", "set", "grid", "random", "space", "runs", "episodes", "seed",
-             "confirm", "chunk_episodes", "halving", "rungs")
+             "confirm", "chunk_episodes", "halving", "rungs", "rank_by")
 DEFAULT_RUNGS = 3
 DISTRIBUTIONS = ("log", "uniform", "choice")
 
@@ -49,6 +49,7 @@ class SweepRequest:
     yes: bool = False
     halving: int = 0  # successive halving's ETA (0: every cell trains to the full budget)
     rungs: int | None = None  # successive halving's rungs (None: DEFAULT_RUNGS)
+    rank_by: str | None = None  # "iqm" (None: the default) or "mean"
 
 
 def parse_grid(items: list[str]) -> dict[str, list[str]]:
@@ -104,6 +105,7 @@ def load_spec_file(path: str | Path, request: SweepRequest) -> SweepRequest:
         halving=request.halving or _whole(path, "halving", data.get("halving") or 0),
         rungs=request.rungs if request.rungs is not None else (
             None if data.get("rungs") is None else _whole(path, "rungs", data["rungs"])),
+        rank_by=request.rank_by or (None if data.get("rank_by") is None else str(data["rank_by"])),
     )
 
 
@@ -144,6 +146,8 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
         raise ExperimentError(f"{len(combos)} cells is more than {MAX_CELLS}; pass --yes to run them all")
     if req.confirm < 0 or req.confirm > len(combos):
         raise ExperimentError(f"--confirm must be between 0 and the number of cells ({len(combos)}), got {req.confirm}")
+    if req.rank_by not in (None, "iqm", "mean"):
+        raise ExperimentError(f"--rank-by takes iqm or mean, got {req.rank_by!r}")
     halving = halving_plan(req.halving, req.rungs, base.episodes, base.chunk_episodes, len(combos))
     if halving and req.confirm > halving["survivors"][-1]:
         raise ExperimentError(f"--confirm must be at most the {halving['survivors'][-1]} cells that reach the "
@@ -154,7 +158,8 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
     return {"algo": req.algo, "env": req.env, "preset": base.preset, "runs": base.runs,
             "episodes": base.episodes, "seed": base.seed, "chunk_episodes": base.chunk_episodes,
             "mode": mode, "keys": keys, "cells": cells, "base": base.to_dict()["agent"], "confirm": req.confirm,
-            **({"ties": ties} if ties else {}), **({"halving": halving} if halving else {})}
+            **({"ties": ties} if ties else {}), **({"halving": halving} if halving else {}),
+            **({"rank_by": "mean"} if req.rank_by == "mean" else {})}
 
 
 def halving_plan(eta: int, rungs: int | None, episodes: int, chunk: int, cells: int) -> dict[str, Any] | None:

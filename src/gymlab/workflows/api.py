@@ -198,6 +198,7 @@ def sweep(
     confirm: int = 0,
     halving: int = 0,
     rungs: int | None = None,
+    rank_by: str | None = None,
     yes: bool = False,
     backend: str = "local",
     address: str | None = None,
@@ -224,6 +225,7 @@ def sweep(
         confirm: re-train the top `confirm` cells on fresh run keys and confirm the best.
         halving, rungs: successive halving with this ETA (>= 2) over `rungs` rungs (default 3), as
             `gymlab sweep --halving ETA --rungs N`; 0: every cell trains to the full budget.
+        rank_by: "iqm" (None: the default) or "mean", what ranks the cells (`--rank-by`).
         yes: allow more cells than the limit (64).
         backend, address, num_cpus_per_unit: where the compile groups train, as `gymlab sweep
             --backend local|ray --address HOST:PORT --num-cpus-per-unit N`.
@@ -247,7 +249,7 @@ def sweep(
             algo, env, grid=_sweep_grid(grid), random=random, space=_sweep_space(space), preset=preset,
             overrides=[(key, _plain(value)) for key, value in overrides.items()],
             runs=_plain(runs), episodes=_plain(episodes), seed=_plain(seed), confirm=confirm, yes=yes,
-            halving=halving, rungs=rungs)
+            halving=halving, rungs=rungs, rank_by=rank_by)
         folder = Path(out) if out is not None else _new_folder(f"sweep-{algo}", env)
         with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
             made = sweep_mod.execute(resolved, folder, progress=not quiet, quiet=quiet, backend=where)
