@@ -63,6 +63,39 @@ _PRESETS: dict[tuple[str, str, str], dict[str, tuple[Any, str]]] = {
     },
 }
 
+# rl-baselines3-zoo's DQN on Acrobot-v1 (hyperparams/dqn.yml, run by SB3's DQN), as far as gymlab's DQN
+# expresses it. The zoo has no CartPole-v0 entry (only CartPole-v1, 500 steps) and no REINFORCE, so this
+# is the only `zoo` preset. Not expressed: train_freq 4 with gradient_steps -1 (four updates every four
+# steps) runs as one update every step, the same number of updates at other moments.
+ZOO = "rl-baselines3-zoo hyperparams/dqn.yml, Acrobot-v1"
+SB3 = "stable-baselines3 DQN default"
+_PRESETS["dqn", "Acrobot-v1", "zoo"] = {
+    "lr": (6.3e-4, f"{ZOO}: learning_rate 6.3e-4"),
+    "lr_decay_updates": (0, f"{ZOO}: a constant learning rate"),
+    "lr_end": (0.0, "unused with a constant learning rate"),
+    "gamma": (0.99, f"{ZOO}: gamma 0.99"),
+    "hidden": ((256, 256), f"{ZOO}: net_arch [256, 256]"),
+    "batch_size": (128, f"{ZOO}: batch_size 128"),
+    "memory_size": (50_000, f"{ZOO}: buffer_size 50000"),
+    "sample_replacement": (True, f"{SB3}: ReplayBuffer.sample draws indices with replacement"),
+    "learning_starts": (0, f"{ZOO}: learning_starts 0 (a batch must be held first)"),
+    "tau": (1.0, f"{SB3}: tau 1.0, a hard target update"),
+    "target_update_every": (250, f"{ZOO}: target_update_interval 250 env steps"),
+    "eps_schedule": ("linear", f"{SB3}: linear schedule over exploration_fraction of the steps"),
+    "eps_start": (1.0, f"{SB3}: exploration_initial_eps 1.0"),
+    "eps_end": (0.1, f"{ZOO}: exploration_final_eps 0.1"),
+    "eps_linear_steps": (12_000, f"{ZOO}: exploration_fraction 0.12 of n_timesteps 1e5"),
+    "eps_decay": (0.999, "unused by the linear schedule"),
+    "loss": ("huber", f"{SB3}: smooth_l1_loss"),
+    "optimizer": ("adam", f"{SB3}: th.optim.Adam"),
+    "amsgrad": (False, f"{SB3}: Adam without AMSGrad"),
+    "weight_decay": (0.0, f"{SB3}: no weight decay"),
+    "grad_clip": ("norm", f"{SB3}: clip_grad_norm_ with max_grad_norm"),
+    "grad_clip_max": (10.0, f"{SB3}: max_grad_norm 10"),
+    "double_q": (False, f"{SB3}: plain DQN target"),
+    "bootstrap_on_truncation": (True, f"{SB3}: handle_timeout_termination, bootstrapping at the time limit"),
+}
+
 _DEFAULT_SOURCES = {
     "learning_starts": f"{TUTORIAL}: learns as soon as the memory holds a batch",
     "target_update_every": f"{TUTORIAL}: soft update every step",
