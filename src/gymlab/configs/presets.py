@@ -114,16 +114,19 @@ def experiment_values(algo: str, env_id: str, name: str | None = None) -> dict[s
     return {k: v for k, (v, _) in _EXPERIMENT.get((algo, env_id, name or DEFAULT_PRESET), {}).items()}
 
 
-def _tuned(algo: str, env_id: str, search: str, episodes: int, values: dict[str, Any], confirmed: str) -> None:
+def _tuned(algo: str, env_id: str, search: str, episodes: int, values: dict[str, Any], confirmed: str,
+           chunk: int | None = None) -> None:
     """Register preset "tuned" for (algo, env_id): the study preset with the `values` that gymlab's own
-    search `search` (a spec in docs/tuning/) chose, trained `episodes` episodes; `confirmed` is its
-    20-run confirmation on fresh keys. docs/tuning.md holds the search's space, rungs, cost and ranking."""
+    search `search` (a spec in docs/tuning/) chose, trained `episodes` episodes (in chunks of `chunk`, the
+    search's, where it is not the default: bits depend on the chunks); `confirmed` is its 20-run
+    confirmation on fresh keys. docs/tuning.md holds the search's space, rungs, cost and ranking."""
     where = f"the search docs/tuning/{search}.yaml (docs/tuning.md); confirmed: {confirmed}"
     study = _PRESETS[algo, env_id, "study"]
     entries = {k: (v, f"{note}; kept in tuned") for k, (v, note) in study.items() if k not in values}
     entries |= {k: (v, f"tuned: chosen by {where}") for k, v in values.items()}
     _PRESETS[algo, env_id, "tuned"] = entries
-    _EXPERIMENT[algo, env_id, "tuned"] = {"episodes": (episodes, f"tuned: the budget of {where}")}
+    _EXPERIMENT[algo, env_id, "tuned"] = {"episodes": (episodes, f"tuned: the budget of {where}")} | (
+        {} if chunk is None else {"chunk_episodes": (chunk, f"the chunks of {where}: the same bits")})
 
 
 _tuned("reinforce", "CartPole-v0", "reinforce-CartPole-v0-focused", 800,
@@ -131,6 +134,15 @@ _tuned("reinforce", "CartPole-v0", "reinforce-CartPole-v0-focused", 800,
        "`gymlab train reinforce CartPole-v0 --preset tuned --runs 20 --seed 2026`: 20/20 runs solve (a "
        "100-episode mean >= 195), in 244 episodes (median; quartiles 221-297; the study preset 620), 16/20 "
        "also end so (last-100 mean >= 195); converged 196.75 +- 5.04, 95% CI [193.92, 198.45]")
+_tuned("dqn", "Acrobot-v1", "dqn-Acrobot-v1", 300,
+       {"lr": 0.00253631, "gamma": 0.990498, "tau": 0.0229535, "eps_decay": 0.993919, "eps_end": 0.00585774,
+        "grad_clip_max": 28.7258},
+       "`gymlab train dqn Acrobot-v1 --preset tuned --runs 20 --seed 2026`: 20/20 runs solve (a 100-episode "
+       "mean <= 100) and end so, in 101.5 episodes (median; quartiles 101-103; the study preset 228); "
+       "converged 85.98 +- 3.23, 95% CI [84.79, 87.64]", chunk=25)
+_tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
+       {"lr_policy": 0.00752969, "lr_value": 0.0252835, "gamma": 0.995031, "hidden": (64,)},
+       "PROVISIONAL")
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0", 450,
        {"lr": 0.000611237, "gamma": 0.972142, "tau": 0.0209083, "eps_decay": 0.997117, "eps_end": 0.00783231,
         "grad_clip_max": 81.7091, "memory_size": 10000, "lr_decay_updates": 30000, "hidden": (128, 128)},
