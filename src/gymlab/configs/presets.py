@@ -142,7 +142,10 @@ _tuned("dqn", "Acrobot-v1", "dqn-Acrobot-v1", 300,
        "converged 85.98 +- 3.23, 95% CI [84.79, 87.64]", chunk=25)
 _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
        {"lr_policy": 0.00752969, "lr_value": 0.0252835, "gamma": 0.995031, "hidden": (64,)},
-       "PROVISIONAL")
+       "`gymlab train reinforce Acrobot-v1 --preset tuned --runs 20 --seed 2026` (the study experiment's 2000 "
+       "episodes; the search ran 1000, where 14/20 solve): 17/20 runs solve (a 100-episode mean <= 100), "
+       "16/20 end so, in 266 episodes (median, unsolved runs last; the study preset 1588); 2-3 runs in 20 "
+       "never reach the goal (every episode 500 steps, also after 4000 episodes): the goal of 19/20 is not met")
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0", 450,
        {"lr": 0.000611237, "gamma": 0.972142, "tau": 0.0209083, "eps_decay": 0.997117, "eps_end": 0.00783231,
         "grad_clip_max": 81.7091, "memory_size": 10000, "lr_decay_updates": 30000, "hidden": (128, 128)},
