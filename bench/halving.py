@@ -3,13 +3,16 @@
     python bench/halving.py [--algo reinforce] [--env CartPole-v0] [--cells 27] [--runs 10] [--episodes 500]
                             [--chunk 50] [--eta 3] [--rungs 3] [--confirm 3] [--seed 7]
 
-Two `gymlab sweep` commands as a user runs them (subprocesses, each with a fresh on-disk compile cache, so
-compiles count), in one run: a random search of CELLS cells x RUNS runs to EPISODES episodes, and the same
-cells (the same seed draws the same values) with `--halving ETA --rungs N`; both with `--confirm K`, which
-re-runs the top K cells on the same fresh keys in both. Prints each command's wall time, its search phase
-alone (the wall minus its confirm groups' training, from the confirm cells' metadata.json), the ratios halving / full
-(goal: <= 0.4), and the winner check: the same confirmed best cell, or a paired P(improvement) of one
-confirmed best over the other whose 95% CI contains 0.5 (statistically indistinguishable).
+Two `gymlab sweep` commands as a user runs them (subprocesses), in one run: a random search of CELLS
+cells x RUNS runs to EPISODES episodes, and the same cells (the same seed draws the same values) with
+`--halving ETA --rungs N`; both with `--confirm K`, which re-runs the top K cells on the same fresh keys in
+both. Each runs first with its own empty on-disk compile cache (compiles count), then again into a new
+folder with that cache warm (what the next search of the same shapes costs). Prints each command's
+wall time, its search phase alone (the wall minus its confirm groups' training, from the confirm cells'
+metadata.json), the ratios halving / full (goal: <= 0.4), and the winner check: the same confirmed best
+cell, or a paired P(improvement) of one confirmed best over the other whose 95% CI contains 0.5
+(statistically indistinguishable). REINFORCE by default: a full DQN search of 27 x 10 runs is hours on a
+2-core machine.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ SPACES = {  # the spaces of docs/tuning/*.yaml, trimmed to traced values (one co
 }
 
 
-def sweep(args, out: Path, halving: bool) -> float:
+def sweep(args, out: Path, halving: bool, cache: Path) -> float:
     """Wall seconds of one `gymlab sweep` into `out`."""
     cmd = [sys.executable, "-c", "from gymlab import cli; cli.main()", "sweep", args.algo, args.env,
            "--random", str(args.cells), *[a for s in SPACES[args.algo] for a in ("--space", s)],
@@ -41,7 +44,7 @@ def sweep(args, out: Path, halving: bool) -> float:
            "--quiet", "--yes"]
     if halving:
         cmd += ["--halving", str(args.eta), "--rungs", str(args.rungs)]
-    env = dict(os.environ, GYMLAB_CACHE_DIR=str(out.parent / f"cache-{out.name}"))
+    env = dict(os.environ, GYMLAB_CACHE_DIR=str(cache))
     start = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - start
@@ -93,17 +96,22 @@ def main() -> None:
     parser.add_argument("--confirm", type=int, default=3)
     parser.add_argument("--seed", type=int, default=7)
     args = parser.parse_args()
+    print(f"{args.algo} {args.env}: {args.cells} cells x {args.runs} runs x {args.episodes} episodes, "
+          f"--halving {args.eta} --rungs {args.rungs}, --confirm {args.confirm}", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
-        full, halved = Path(tmp) / "full", Path(tmp) / "halving"
-        walls = {"full": sweep(args, full, False), "halving": sweep(args, halved, True)}
-        search = {"full": walls["full"] - confirm_seconds(full), "halving": walls["halving"] - confirm_seconds(halved)}
-        print(f"{args.algo} {args.env}: {args.cells} cells x {args.runs} runs x {args.episodes} episodes, "
-              f"--halving {args.eta} --rungs {args.rungs}, --confirm {args.confirm}")
-        for name in ("full", "halving"):
-            print(f"  {name:8s} wall {walls[name]:8.1f} s   search phase {search[name]:8.1f} s")
-        print(f"ratio halving / full: whole command {walls['halving'] / walls['full']:.3f}, "
-              f"search phase {search['halving'] / search['full']:.3f} (goal <= 0.4)")
-        print(winner_check(full, halved))
+        # cold: each arm's own empty compile cache, as a first run; warm: the same command into a new
+        # folder with that cache filled (what a second search of the same shapes costs)
+        for cache in ("cold", "warm"):
+            folders = {arm: Path(tmp) / f"{arm}-{cache}" for arm in ("full", "halving")}
+            walls = {arm: sweep(args, folders[arm], arm == "halving", Path(tmp) / f"cache-{arm}")
+                     for arm in folders}
+            search = {arm: walls[arm] - confirm_seconds(folders[arm]) for arm in folders}
+            print(f"{cache} compile cache:")
+            for arm in folders:
+                print(f"  {arm:8s} wall {walls[arm]:8.1f} s   search phase {search[arm]:8.1f} s")
+            print(f"  ratio halving / full: whole command {walls['halving'] / walls['full']:.3f}, "
+                  f"search phase {search['halving'] / search['full']:.3f} (goal <= 0.4)", flush=True)
+        print(winner_check(folders["full"], folders["halving"]))
 
 
 if __name__ == "__main__":
