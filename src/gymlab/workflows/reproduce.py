@@ -72,7 +72,7 @@ STUDY_PLAN: tuple[Planned, ...] = (
 # The variants that measurement shows to matter, each against its study experiment: for DQN on
 # CartPole, the discount, bootstrapping at the time limit, the step size and width, the budget, the
 # mini-batch drawn with replacement (the study's is without, as the tutorial's random.sample), and the
-# measured `tuned` preset; for REINFORCE on Acrobot, the budget.
+# `tuned` preset its search found (docs/tuning.md); for REINFORCE on Acrobot, the budget.
 ABLATION_PLAN: tuple[Planned, ...] = (
     Planned("dqn", "CartPole-v0", 500, overrides=(("gamma", "0.99"),), label="gamma0.99"),
     Planned("dqn", "CartPole-v0", 500, overrides=(("bootstrap_on_truncation", "false"),),
@@ -81,7 +81,7 @@ ABLATION_PLAN: tuple[Planned, ...] = (
             label="gamma0.99-lr1e-3-wide"),
     Planned("dqn", "CartPole-v0", 1500, label="1500-episodes"),
     Planned("dqn", "CartPole-v0", 500, overrides=(("sample_replacement", "true"),), label="sampled-with-replacement"),
-    Planned("dqn", "CartPole-v0", 500, preset="tuned", label="tuned"),
+    Planned("dqn", "CartPole-v0", 450, preset="tuned", label="tuned"),  # the preset's own budget (docs/tuning.md)
     Planned("reinforce", "Acrobot-v1", 4000, label="4000-episodes"),
 )
 
