@@ -146,10 +146,10 @@ _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
        "episodes; the search ran 1000, where 14/20 solve): 17/20 runs solve (a 100-episode mean <= 100), "
        "16/20 end so, in 266 episodes (median, unsolved runs last; the study preset 1588); 2-3 runs in 20 "
        "never reach the goal (every episode 500 steps, also after 4000 episodes): the goal of 19/20 is not met")
-_tuned("dqn", "CartPole-v0", "dqn-CartPole-v0", 450,
-       {"lr": 0.000611237, "gamma": 0.972142, "tau": 0.0209083, "eps_decay": 0.997117, "eps_end": 0.00783231,
-        "grad_clip_max": 81.7091, "memory_size": 10000, "lr_decay_updates": 30000, "hidden": (128, 128)},
-       "PROVISIONAL")
+_tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
+       {"lr": 0.00117622, "gamma": 0.98673, "tau": 0.0157321, "eps_decay": 0.997763, "eps_end": 0.00210801,
+        "grad_clip_max": 44.2411, "lr_decay_updates": 60000, "hidden": (128, 128)},
+       "DQN_CP_CONFIRMED")
 
 
 def _config_cls(algo: str):
