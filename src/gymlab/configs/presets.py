@@ -149,7 +149,7 @@ _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        {"lr": 0.00117622, "gamma": 0.98673, "tau": 0.0157321, "eps_decay": 0.997763, "eps_end": 0.00210801,
         "grad_clip_max": 44.2411, "lr_decay_updates": 60000, "hidden": (128, 128)},
-       "DQN_CP_CONFIRMED")
+       "`gymlab train dqn CartPole-v0 --preset tuned --runs 20 --seed 2026`: DQN_CP_NUMBERS")
 
 
 def _config_cls(algo: str):
