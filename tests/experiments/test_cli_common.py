@@ -72,8 +72,10 @@ def test_faithfulness_quiet_prints_nothing_and_json_is_the_record(cli, tmp_path)
 def test_presets_json_is_data(cli):
     code, out, _ = cli(["presets", "--algo", "dqn", "--env", "Acrobot-v1", "--json"])
     rows = json.loads(out)
-    assert code == 0 and [(r["algo"], r["env"], r["preset"]) for r in rows] == [("dqn", "Acrobot-v1", "study")]
+    assert code == 0 and [(r["algo"], r["env"], r["preset"]) for r in rows] == [
+        ("dqn", "Acrobot-v1", name) for name in ("study", "tuned", "zoo")]
     assert rows[0]["values"]["hidden"] == [128, 128] and rows[0]["values"].keys() == rows[0]["sources"].keys()
+    assert rows[0]["experiment"] == {} and rows[1]["experiment"] == {"episodes": 300, "chunk_episodes": 25}
 
 
 @pytest.mark.parametrize("args", [
