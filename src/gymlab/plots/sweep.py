@@ -110,9 +110,10 @@ def sensitivity_figure(sweep: Sweep, key: str, ranking: Ranking | None = None) -
     others = [k for k in sweep.axes if k != key]
     groups: dict[str, list[str]] = {}
     random = sweep.spec.get("mode", "grid") == "random"
-    for name, values in cells.items():  # a grid: one line per combination of the other keys' values
-        group = "" if random else ", ".join(f"{k}={value_label(values[k])}" for k in others)
-        groups.setdefault(group, []).append(name)
+    for name, values in cells.items():  # one line (or series) per combination of the other keys' values
+        groups.setdefault(", ".join(f"{k}={value_label(values[k])}" for k in others), []).append(name)
+    if random and len(groups) == len(cells) > 1:  # continuous draws: no two cells share the others' values
+        groups = {"": list(cells)}
     if sweep.halving:  # each cell is scored at the last rung it reached: one colour per rung
         groups = {f"{base + ', ' if base else ''}{_reached(sweep, scores, r)}": kept
                   for base, names in groups.items()
