@@ -81,6 +81,17 @@ def test_preset_listing_has_a_source_for_every_value():
         presets.get_preset("dqn", "CartPole-v0", "best")
 
 
+@pytest.mark.parametrize("algo", agents.ALGORITHMS)
+def test_an_env_without_presets_trains_with_the_config_defaults_unless_one_is_named(algo):
+    from gymlab.configs.experiment import resolve_config
+
+    cfg = resolve_config(algo, "CartPole-v1")  # compiled, but the study has no CartPole-v1
+    assert cfg.preset == "default" and cfg.agent == agents.get(algo).Config()
+    assert resolve_config(algo, "CartPole-v0").preset == "study"
+    with pytest.raises(ValueError, match=f"no presets for {algo} on CartPole-v1"):
+        resolve_config(algo, "CartPole-v1", preset="study")
+
+
 def test_tuned_presets_carry_their_episode_budget_and_name_their_search():
     from gymlab.configs.experiment import resolve_config
 

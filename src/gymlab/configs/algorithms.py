@@ -62,16 +62,17 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
     """
     import dataclasses
 
+    from gymlab.configs import presets
     from gymlab.envs.specs import is_gymnasium, preset_env
 
-    if is_gymnasium(env_id):  # gymnasium:Acrobot-v1 takes gymlab's Acrobot-v1 presets
-        base_id = preset_env(env_id)
-        if base_id is None:
-            if name is not None:
-                raise ValueError(f"no presets for {env_id}; set values with --set or --config")
-            return "default", {}
-        env_id = base_id
-    from gymlab.configs import presets
+    # gymnasium:Acrobot-v1 takes gymlab's Acrobot-v1 presets; an env without any (CartPole-v1, most
+    # Gymnasium envs) trains with the Config defaults unless a preset is named
+    base_id = preset_env(env_id) if is_gymnasium(env_id) else env_id
+    if base_id is None or not presets.has_presets(algo, base_id):
+        if name is not None:
+            raise ValueError(f"no presets for {algo} on {env_id}; set values with --set or --config")
+        return "default", {}
+    env_id = base_id
 
     resolved = name or presets.DEFAULT_PRESET
     preset = presets.get_preset(algo, env_id, name)

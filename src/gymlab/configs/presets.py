@@ -170,6 +170,11 @@ def _entries(algo: str, env_id: str, name: str | None) -> dict[str, tuple[Any, s
         raise ValueError(f"no preset {name!r} for {algo} on {env_id}; known: {known}") from None
 
 
+def has_presets(algo: str, env_id: str) -> bool:
+    """Whether any preset exists for `algo` on `env_id` (CartPole-v1 has none: the Config defaults)."""
+    return any(a == algo and e == env_id for a, e, _ in _PRESETS)
+
+
 def get_preset(algo: str, env_id: str, name: str | None = None) -> Any:
     """The agent Config of preset `name` (default "study") for `algo` on `env_id`."""
     entries = _entries(algo, env_id, name)

@@ -213,22 +213,28 @@ def sweep(
     for bit. Rerunning on the same `out` resumes (or finds the sweep complete).
 
     Args:
-        algo, env: as for `train`.
+        algo: as for `train`.
+        env: as for `train`.
         out: the sweep folder. None makes a new one, ./runs/sweep-<algo>-<env>-<YYYYmmdd-HHMMSS>.
         grid: {key: [values]} as Python values, the Cartesian product of the keys: {"lr": [1e-4, 1e-3],
             "hidden": [(64, 64), (128, 128)]}; a tuple of keys (or "k1,k2") is tied, one value per cell
             for all of them: {("lr_policy", "lr_value"): [5e-4, 1e-3]}.
-        random, space: `random` seeded draws from `space`, {key: "log:LO:HI" | "uniform:LO:HI" |
-            "choice:A,B"} or the same as a tuple: ("log", 1e-4, 1e-2), ("choice", 64, 128).
+        random: the number of seeded draws from `space` (0: a grid).
+        space: {key: "log:LO:HI" | "uniform:LO:HI" | "choice:A,B"} or the same as a tuple:
+            ("log", 1e-4, 1e-2), ("choice", 64, 128).
         preset: named values shared by every cell (`gymlab presets`); None is "study".
-        runs, episodes, seed: per cell (same run keys in every cell); None keeps the preset's / defaults.
+        runs: per cell (same run keys in every cell); None keeps the preset's / the default.
+        episodes: per run; None keeps the preset's / the default.
+        seed: the sweep seed: run i of every cell uses (seed, i); None: 0.
         confirm: re-train the top `confirm` cells on fresh run keys and confirm the best.
-        halving, rungs: successive halving with this ETA (>= 2) over `rungs` rungs (default 3), as
-            `gymlab sweep --halving ETA --rungs N`; 0: every cell trains to the full budget.
+        halving: successive halving with this ETA (>= 2), as `gymlab sweep --halving ETA`; 0: every
+            cell trains to the full budget.
+        rungs: the rungs of `halving` (None: 3), as `--rungs N`.
         rank_by: "iqm" (None: the default) or "mean", what ranks the cells (`--rank-by`).
         yes: allow more cells than the limit (64).
-        backend, address, num_cpus_per_unit: where the compile groups train, as `gymlab sweep
-            --backend local|ray --address HOST:PORT --num-cpus-per-unit N`.
+        backend: where the compile groups train, "local" or "ray" (`--backend`).
+        address: the Ray cluster to join (`--address HOST:PORT`; None: RAY_ADDRESS, else a local one).
+        num_cpus_per_unit: Ray: CPUs (= JAX host devices) per work unit (`--num-cpus-per-unit N`).
         quiet: no progress bars or status lines.
         **overrides: config values shared by every cell, as Python values (like `train`'s).
 
