@@ -89,6 +89,7 @@ nav:
   - Explanation:
       - Architecture: architecture.md
       - Faithfulness: faithfulness.md
+      - Sweeps and successive halving: explanation/sweeps.md
       - Determinism: explanation/determinism.md
       - Performance: explanation/performance.md
       - The reproduction report: reproduction/report.md

@@ -24,6 +24,25 @@ from gymlab.configs.experiment import EXPERIMENT_DEFAULTS, EXPERIMENT_MINIMA
 # The modules whose public names docs/reference/python-api.md documents (mkdocstrings renders them).
 API_MODULES = ("gymlab.workflows.api", "gymlab.errors", "gymlab.envs.registry", "gymlab.store.results")
 
+# What every command shares, said once above the generated sections.
+CLI_CONVENTIONS = """\
+* **Resume.** Training is saved after every chunk of episodes (atomically). Re-run the same command on the
+  same `--out` after a crash, `kill -9` or Ctrl-C and it continues where it stopped; the records and
+  parameters are bit-identical to an uninterrupted run. A folder made by another config is refused.
+* **Bad input** (unknown algorithm/environment/preset, a mistyped key — the near match is suggested —, a
+  negative learning rate, an infinite or NaN value, a seed beyond 2**63 - 1, malformed YAML, a damaged
+  results folder, a config whose estimated memory exceeds what the machine has available) gives one line
+  `error: ...` and exit status 2; nothing already written is touched.
+* `train` ends with the result: converged length mean ± std, its CI, runs solved, episodes to solve.
+* **Common options.** Every command takes `--json`: one JSON value on stdout describing what it made
+  (train: the folder, its metadata and summary; sweep: ranking.json; plot/report/export/render/reproduce:
+  the files written; presets: the presets as data), nothing else on stdout. Every command but `presets`
+  takes `--quiet/-q`: no progress bars or status lines, and the commands that make files (train, render,
+  reproduce, plot, report, export, faithfulness) print nothing; evaluate, sweep and validate still print
+  their table or verdict. `gymlab --help` and `gymlab presets` start in about 0.2 s
+  (`python bench/cli_startup.py`).
+"""
+
 EXPERIMENT_HELP = {
     "runs": "independent runs; run i starts from the key (seed, i)",
     "episodes": "episodes per run (a preset may set its own budget)",
@@ -37,7 +56,8 @@ def _cli_page() -> str:
     root_ctx = root.context_class(root, info_name="gymlab", max_content_width=100, terminal_width=100)
     lines = ["# Command line", "",
              "Generated from the commands themselves at every build of this site (`docs/_scripts/gen_reference.py`):",
-             "each section is the command's `--help`.", "",
+             "each section is the command's `--help`.", "", "## What every command shares", "", CLI_CONVENTIONS, "",
+             "## gymlab", "",
              "```text", root.get_help(root_ctx), "```", ""]
     for name, cmd in root.commands.items():
         ctx = cmd.context_class(cmd, info_name=name, parent=root_ctx, max_content_width=100, terminal_width=100)
