@@ -150,3 +150,30 @@ def test_the_api_check_finds_a_public_name_without_docstring(tmp_path, monkeypat
     (tmp_path / "half_documented.py").write_text('def good():\n    """Yes."""\n\n\ndef bad():\n    pass\n')
     monkeypatch.syspath_prepend(str(tmp_path))
     assert gen["undocumented"](("half_documented",)) == ["half_documented.bad"]
+
+
+@pytest.mark.slow
+def test_mkdocs_serve_previews_the_site_on_loopback():
+    import socket
+    import time
+
+    with socket.socket() as probe:  # a free loopback port
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    env = dict(os.environ, NO_MKDOCS_2_WARNING="1", DISABLE_MKDOCS_2_WARNING="true")
+    server = subprocess.Popen([sys.executable, "-m", "mkdocs", "serve", "--dev-addr", f"127.0.0.1:{port}",
+                               "--no-livereload"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.PIPE, text=True)
+    try:
+        deadline, page = time.monotonic() + 180, None
+        while page is None and time.monotonic() < deadline and server.poll() is None:
+            try:
+                with urllib.request.urlopen(f"http://127.0.0.1:{port}/reference/config/", timeout=5) as response:
+                    page = response.read().decode()
+            except OSError:
+                time.sleep(1)
+        assert page is not None, f"mkdocs serve did not serve: {server.poll()}"
+        assert "Config fields" in page and "<code>lr_policy</code>" in page
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
