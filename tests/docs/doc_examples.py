@@ -46,6 +46,21 @@ def blocks(page: Path) -> list[Block]:
     return [Block(m.group(1), m.group(2), m.group(3)) for m in _FENCE.finditer(page.read_text())]
 
 
+def docstring_examples(module_name: str) -> list[str]:
+    """The indented code blocks of a module's docstring (the examples mkdocstrings renders on the API page)."""
+    import importlib
+
+    doc = importlib.import_module(module_name).__doc__ or ""
+    found, current = [], []
+    for line in doc.splitlines() + [""]:
+        if line.startswith("    "):
+            current.append(line[4:])
+        elif current:
+            found.append("\n".join(current) + "\n")
+            current = []
+    return found
+
+
 def _episodes(n: int) -> int:
     return max(2, n // 50)
 

@@ -94,6 +94,36 @@ def test_the_examples_of_a_page_run(page, tmp_path):
     assert run_page(page, tmp_path) > 0
 
 
+# What a module's docstring example expects to exist (the folder it loads).
+DOCSTRING_SETUP = {
+    "gymlab.store.results": "gymlab train dqn CartPole-v0 --runs 2 --episodes 3 --out results/dqn-CartPole-v0 -q",
+}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("module", ["gymlab.workflows.api", "gymlab.store.results"])
+def test_the_docstring_examples_of_the_api_reference_run(module, tmp_path):
+    import runpy
+
+    gen = runpy.run_path(str(examples.DOCS / "_scripts" / "gen_reference.py"), run_name="not_main")
+    assert module in gen["API_MODULES"]
+    codes = examples.docstring_examples(module)
+    assert codes
+    if module in DOCSTRING_SETUP:
+        _run(DOCSTRING_SETUP[module], tmp_path, f"setup of {module}")
+    for i, code in enumerate(codes):
+        (tmp_path / f"doc_{i}.py").write_text(examples.shrink_python(code))
+        _run([sys.executable, f"doc_{i}.py"], tmp_path, f"{module} docstring example {i}:\n{code}")
+
+
+def test_every_api_module_with_a_docstring_example_is_run():
+    import runpy
+
+    gen = runpy.run_path(str(examples.DOCS / "_scripts" / "gen_reference.py"), run_name="not_main")
+    with_examples = {m for m in gen["API_MODULES"] if examples.docstring_examples(m)}
+    assert with_examples == {"gymlab.workflows.api", "gymlab.store.results"}
+
+
 def test_the_shrinking_keeps_the_command_and_its_order():
     assert examples.shrink_gymlab("gymlab train dqn CartPole-v0 --runs 20 --episodes 400 --out x  # c") == (
         "gymlab train dqn CartPole-v0 --runs 2 --episodes 8 --out x")
