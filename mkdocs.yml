@@ -44,6 +44,7 @@ plugins:
         - docs/_scripts/gen_reference.py
   - mkdocs-jupyter:
       execute: false
+      ignore_h1_titles: true  # the nav names the page
       include: ["tutorials/quickstart.ipynb"]
   - mkdocstrings:
       default_handler: python
