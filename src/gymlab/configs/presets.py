@@ -148,11 +148,12 @@ _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
        "never reach the goal (every episode 500 steps, also after 4000 episodes): the goal of 19/20 is not met")
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        {"lr": 0.00117622, "gamma": 0.98673, "tau": 0.0157321, "eps_decay": 0.997763, "eps_end": 0.00210801,
-        "grad_clip_max": 44.2411, "lr_decay_updates": 60000, "hidden": (128, 128)},
-       "`gymlab train dqn CartPole-v0 --preset tuned --runs 20 --seed 2026`: 15/20 runs solve (a 100-episode "
-       "mean >= 195) and end so, in 242.5 episodes (median of the solved and unsolved; the study preset: 0/20); "
-       "converged 163.71 +- 66.47, 95% CI [128.54, 186.09]; the other 5 rise to a 100-episode mean of 130-176 "
-       "and collapse (16-94) before the learning rate has decayed: the goal of 19/20 is not met")
+        "grad_clip_max": 44.2411, "lr_decay_updates": 40000, "hidden": (128, 128)},
+       "`gymlab train dqn CartPole-v0 --preset tuned --runs 20 --seed 3030`: 17/20 runs solve (a 100-episode "
+       "mean >= 195) and end so, in 170 episodes (median of the solved and unsolved; the study preset: 0/20); "
+       "converged 183.41 +- 41.51, 95% CI [155.64, 195.54]; the decay over 40000 updates (the search's "
+       "60000 gave 15/20 with --seed 2026, 40000 18/20 with the same keys) was chosen on --seed 2026 and "
+       "confirmed on 3030: the goal of 19/20 is not met")
 
 
 def _config_cls(algo: str):
