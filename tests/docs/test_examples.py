@@ -103,10 +103,7 @@ DOCSTRING_SETUP = {
 @pytest.mark.slow
 @pytest.mark.parametrize("module", ["gymlab.workflows.api", "gymlab.store.results"])
 def test_the_docstring_examples_of_the_api_reference_run(module, tmp_path):
-    import runpy
-
-    gen = runpy.run_path(str(examples.DOCS / "_scripts" / "gen_reference.py"), run_name="not_main")
-    assert module in gen["API_MODULES"]
+    assert module in examples.reference_script()["API_MODULES"]
     codes = examples.docstring_examples(module)
     assert codes
     if module in DOCSTRING_SETUP:
@@ -117,9 +114,7 @@ def test_the_docstring_examples_of_the_api_reference_run(module, tmp_path):
 
 
 def test_every_api_module_with_a_docstring_example_is_run():
-    import runpy
-
-    gen = runpy.run_path(str(examples.DOCS / "_scripts" / "gen_reference.py"), run_name="not_main")
+    gen = examples.reference_script()
     with_examples = {m for m in gen["API_MODULES"] if examples.docstring_examples(m)}
     assert with_examples == {"gymlab.workflows.api", "gymlab.store.results"}
 

@@ -5,12 +5,13 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import doc_examples
 import pandas as pd
 import pytest
 
 import gymlab
 
-REFERENCE = Path(__file__).resolve().parents[2] / "docs" / "reference"
+REFERENCE = doc_examples.DOCS / "reference"
 
 
 def _named(page: str) -> set[str]:

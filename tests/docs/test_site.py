@@ -15,15 +15,16 @@ from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import urldefrag, urljoin, urlparse
 
+import doc_examples
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = doc_examples.ROOT
 
 
 @pytest.fixture(scope="module")
 def site(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("site")
-    env = dict(os.environ, NO_MKDOCS_2_WARNING="1", DISABLE_MKDOCS_2_WARNING="true")
+    env = dict(os.environ, **doc_examples.MKDOCS_ENV)
     done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "--site-dir", str(out)], cwd=ROOT,
                           env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-4000:]
@@ -143,9 +144,7 @@ def test_the_generated_reference_covers_every_command_field_and_preset(site):
 
 
 def test_the_api_check_finds_a_public_name_without_docstring(tmp_path, monkeypatch):
-    import runpy
-
-    gen = runpy.run_path(str(ROOT / "docs" / "_scripts" / "gen_reference.py"), run_name="not_main")
+    gen = doc_examples.reference_script()
     assert gen["undocumented"]() == []
     (tmp_path / "half_documented.py").write_text('def good():\n    """Yes."""\n\n\ndef bad():\n    pass\n')
     monkeypatch.syspath_prepend(str(tmp_path))
@@ -160,7 +159,7 @@ def test_mkdocs_serve_previews_the_site_on_loopback():
     with socket.socket() as probe:  # a free loopback port
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
-    env = dict(os.environ, NO_MKDOCS_2_WARNING="1", DISABLE_MKDOCS_2_WARNING="true")
+    env = dict(os.environ, **doc_examples.MKDOCS_ENV)
     server = subprocess.Popen([sys.executable, "-m", "mkdocs", "serve", "--dev-addr", f"127.0.0.1:{port}",
                                "--no-livereload"], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.PIPE, text=True)
