@@ -79,7 +79,7 @@ nav:
       - TensorBoard: how-to/tensorboard.md
       - Continue or extend an experiment: how-to/continue.md
       - Run on a Ray cluster: how-to/ray.md
-      - Add an algorithm: how-to/add-an-algorithm.md
+      - Add an algorithm: adding-an-algorithm.md
   - Reference:
       - Command line: reference/cli.md
       - Python API: reference/python-api.md

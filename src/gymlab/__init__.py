@@ -1,4 +1,4 @@
-"""gymlab: multi-seed REINFORCE and DQN baselines on CartPole-v0 and Acrobot-v1, compiled with JAX.
+"""gymlab: multi-seed REINFORCE, DQN and PPO baselines on CartPole-v0 and Acrobot-v1, compiled with JAX.
 
 Importing gymlab registers `gymlab/CartPole-v0`, `gymlab/CartPole-v1` and `gymlab/Acrobot-v1` with
 Gymnasium (NumPy classes; neither JAX nor, until you import it, Gymnasium is imported):

@@ -50,3 +50,20 @@ def test_a_bad_band_is_refused(folders, tmp_path):
 def test_no_folder_is_an_error(tmp_path):
     with pytest.raises(GymlabError, match="no results folder"):
         plot_folders([], tmp_path)
+
+
+def test_a_comparison_of_algorithms_adds_the_panel_against_env_steps(make_folder, tmp_path):
+    from gymlab.plots.curves import curves_figure
+
+    dirs = [make_folder(tmp_path / algo, algo, "CartPole-v1", runs=2, episodes=30, speed=speed)
+            for algo, speed in (("dqn", 1.0), ("ppo", 2.0))]
+    exps = load_all(dirs)
+    stem, title, series = figure_plan(exps)[-1]
+    assert stem == "compare_CartPole-v1" and title == "DQN vs PPO on CartPole-v1"
+    fig = curves_figure(series)
+    by_steps = fig.axes[2]
+    assert len(fig.axes) == 3 and by_steps.get_xlabel().startswith("cumulative time steps")
+    for line, exp in zip(by_steps.get_lines(), exps):  # x: each episode's mean cum_steps, y: its mean length
+        means = exp.records.groupby("episode")[["cum_steps", "length"]].mean()
+        assert list(line.get_xdata()) == list(means["cum_steps"]) and list(line.get_ydata()) == list(means["length"])
+    assert len(curves_figure(series[:1]).axes) == 2  # one algorithm: the study's two panels

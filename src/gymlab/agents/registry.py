@@ -11,7 +11,7 @@ import importlib
 from types import ModuleType
 from typing import Any
 
-ALGORITHMS = ("dqn", "reinforce")
+ALGORITHMS = ("dqn", "reinforce", "ppo")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -23,8 +23,18 @@ class Algorithm:
 
     @property
     def module(self) -> ModuleType:
-        """The JAX module (`gymlab.agents.dqn.loop` or `gymlab.agents.reinforce.loop`): the trainer, make_trainer."""
+        """The JAX module (`gymlab.agents.<name>.loop`): the trainer, make_trainer."""
         return importlib.import_module(f"gymlab.agents.{self.name}.loop")
+
+    @property
+    def presets_module(self) -> ModuleType | None:
+        """`gymlab.agents.<name>.presets` (PRESETS, EXPERIMENT) where the package keeps its own presets."""
+        try:
+            return importlib.import_module(f"gymlab.agents.{self.name}.presets")
+        except ModuleNotFoundError as e:
+            if e.name != f"gymlab.agents.{self.name}.presets":
+                raise
+            return None
 
     def make_trainer(self, config: Any, env_id: str) -> Any:
         """The trainer of `config` on `env_id`: compiled, or a host loop for gymnasium:<id>."""
@@ -42,7 +52,7 @@ class Algorithm:
 
 
 def get(name: str) -> Algorithm:
-    """The algorithm `name` ("dqn" or "reinforce"); ValueError naming the known ones."""
+    """The algorithm `name` (one of ALGORITHMS); ValueError naming the known ones."""
     if name not in ALGORITHMS:
         raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
     config_module = importlib.import_module(f"gymlab.agents.{name}.config")

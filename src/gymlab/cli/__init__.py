@@ -32,7 +32,7 @@ from gymlab.cli._common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, error, plain_te
 
 app = typer.Typer(
     name="gymlab",
-    help="Multi-seed REINFORCE and DQN baselines on CartPole and Acrobot, compiled with JAX.",
+    help="Multi-seed REINFORCE, DQN and PPO baselines on CartPole and Acrobot, compiled with JAX.",
     no_args_is_help=True,
     add_completion=False,
     rich_markup_mode=None,  # plain help: rich's formatter alone doubles the start-up time
@@ -51,7 +51,7 @@ def _root(
     version: Annotated[bool, typer.Option("--version", callback=_version, is_eager=True,
                                           help="Print the version and exit.")] = False,
 ) -> None:
-    """Multi-seed REINFORCE and DQN baselines on CartPole and Acrobot, compiled with JAX."""
+    """Multi-seed REINFORCE, DQN and PPO baselines on CartPole and Acrobot, compiled with JAX."""
 
 
 for _group in (train, sweep, inspect, reproduce, report, validate, export):

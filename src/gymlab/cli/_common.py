@@ -22,7 +22,10 @@ from typing import Annotated, Any
 
 import typer
 
+from gymlab.agents.registry import ALGORITHMS
 from gymlab.errors import GymlabError
+
+ALGORITHM_CHOICES = ", ".join(ALGORITHMS)  # for the help of ALGO arguments
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command
+from gymlab.cli._common import ALGORITHM_CHOICES, Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command
 
 Many = list[str] | None
 
@@ -17,7 +17,7 @@ def register(app: typer.Typer) -> None:
     @app.command("sweep")
     @jax_command
     def sweep(
-        algo: Annotated[str, typer.Argument(help="Algorithm: reinforce or dqn.", show_default=False)],
+        algo: Annotated[str, typer.Argument(help=f"Algorithm: {ALGORITHM_CHOICES}.", show_default=False)],
         env: Annotated[str, typer.Argument(help="Environment id, as for `gymlab train`.", show_default=False)],
         grid: Annotated[Many, typer.Option("--grid", metavar="KEY=V1,V2,...",
                                            help="Values of one key (repeatable: the Cartesian product); "

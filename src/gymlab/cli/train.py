@@ -7,11 +7,21 @@ from typing import Annotated, Any
 
 import typer
 
-from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command, print_table
+from gymlab.cli._common import (
+    ALGORITHM_CHOICES,
+    Address,
+    Backend,
+    CpusPerUnit,
+    Json,
+    Quiet,
+    emit_json,
+    jax_command,
+    print_table,
+)
 
 
 def train(
-    algo: Annotated[str, typer.Argument(help="Algorithm: reinforce or dqn.", show_default=False)],
+    algo: Annotated[str, typer.Argument(help=f"Algorithm: {ALGORITHM_CHOICES}.", show_default=False)],
     env: Annotated[str, typer.Argument(help="Environment id: CartPole-v0, CartPole-v1, Acrobot-v1, or gymnasium:<id> "
                                             "(any Gymnasium env with a Box observation and Discrete actions, "
                                             "stepped in a host loop).",

@@ -73,8 +73,11 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
             raise ValueError(f"no presets for {algo} on {env_id}; set values with --set or --config")
         return "default", {}
     env_id = base_id
+    name = name or presets.default_preset(algo, env_id)
+    if name is None:  # presets exist, but no "study" (PPO): the Config defaults, as without presets
+        return "default", {}
 
-    resolved = name or presets.DEFAULT_PRESET
+    resolved = name
     preset = presets.get_preset(algo, env_id, name)
     values = dict(preset) if isinstance(preset, dict) else dataclasses.asdict(preset)
     return resolved, {**presets.experiment_values(algo, env_id, name), **values}

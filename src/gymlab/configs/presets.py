@@ -156,6 +156,29 @@ _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        "confirmed on 3030: the goal of 19/20 is not met")
 
 
+def _load_plugins() -> None:
+    """Merge the presets of algorithms that keep their own (`gymlab.agents.<algo>.presets`: PRESETS and
+    EXPERIMENT keyed by (env, preset)), so a new algorithm brings its presets in its package."""
+    from gymlab import agents
+
+    for algo in agents.ALGORITHMS:
+        module = agents.get(algo).presets_module
+        if module is None:
+            continue
+        for (env_id, name), entries in module.PRESETS.items():
+            _PRESETS[algo, env_id, name] = entries
+        for (env_id, name), entries in getattr(module, "EXPERIMENT", {}).items():
+            _EXPERIMENT[algo, env_id, name] = entries
+
+
+_load_plugins()
+
+
+def default_preset(algo: str, env_id: str) -> str | None:
+    """The preset used when none is named: "study" where it exists, else None (the Config defaults)."""
+    return DEFAULT_PRESET if (algo, env_id, DEFAULT_PRESET) in _PRESETS else None
+
+
 def _config_cls(algo: str):
     from gymlab import agents
 

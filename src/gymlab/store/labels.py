@@ -6,11 +6,11 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Any
 
-ALGO_NAMES = {"reinforce": "REINFORCE", "dqn": "DQN"}
+ALGO_NAMES = {"reinforce": "REINFORCE", "dqn": "DQN", "ppo": "PPO"}
 
 
 def display_name(algo: str) -> str:
-    """"REINFORCE" / "DQN" as the study writes them; other names unchanged."""
+    """"REINFORCE" / "DQN" as the study writes them (and "PPO"); other names unchanged."""
     return ALGO_NAMES.get(algo, algo)
 
 

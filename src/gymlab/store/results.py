@@ -50,7 +50,7 @@ class Results:
 
     @property
     def algo(self) -> str:
-        """The algorithm name of the experiment ("reinforce" or "dqn")."""
+        """The algorithm name of the experiment ("reinforce", "dqn", "ppo", ...)."""
         return str(self.config.get("algo", "?"))
 
     @property

@@ -105,10 +105,11 @@ def train(
     """Train `algo` on `env` for `runs` independent runs, as `gymlab train` does; the folder's Results.
 
     Args:
-        algo: "reinforce" or "dqn".
+        algo: "reinforce", "dqn" or "ppo" (`gymlab.agents.ALGORITHMS`).
         env: "CartPole-v0", "CartPole-v1", "Acrobot-v1", or "gymnasium:<id>" (a Gymnasium env with a
             Box observation and Discrete actions, stepped in a host loop).
-        preset: named values (`gymlab presets`); None is "study", the study's hyperparameters.
+        preset: named values (`gymlab presets`); None is "study", the study's hyperparameters (the Config
+            defaults where the pair has no study preset, as PPO).
         runs: independent runs; run i uses the key (seed, i) alone.
         episodes: episodes per run; None keeps the preset's budget (1000 if it has none).
         seed: the experiment seed.

@@ -27,14 +27,49 @@ def mlp_init(key: jax.Array, sizes: tuple[int, ...]) -> Params:
     return params
 
 
-def mlp_apply(params: Params, x: jax.Array) -> jax.Array:
-    """Forward pass: ReLU between layers, linear output; `x` is [..., in]."""
+def orthogonal(key: jax.Array, fan_in: int, fan_out: int, gain: float) -> jax.Array:
+    """A [fan_in, fan_out] weight as torch.nn.init.orthogonal_ makes the [fan_out, fan_in] one (then
+    transposed to gymlab's layout): the Q of the QR of a normal matrix, signs fixed so R's diagonal is
+    positive, times `gain`.
+
+    The QR is Gram-Schmidt with re-orthogonalisation in plain JAX ops (whose R has a positive diagonal
+    by construction), not LAPACK: jaxlib's CPU QR calls OpenBLAS, which deadlocked when two host devices
+    called it at once (runs sharded over devices all initialise together)."""
+    rows, cols = fan_out, fan_in
+    tall = jax.random.normal(key, (max(rows, cols), min(rows, cols)), jnp.float32)
+    n = tall.shape[1]
+
+    def column(j, q):
+        v = tall[:, j]
+        for _ in range(2):  # twice: orthogonal to working precision
+            v = v - q @ ((q.T @ v) * (jnp.arange(n) < j))
+        return q.at[:, j].set(v / jnp.linalg.norm(v))
+
+    q = jax.lax.fori_loop(0, n, column, jnp.zeros_like(tall))
+    torch_weight = q if rows >= cols else q.T  # [fan_out, fan_in]
+    return gain * torch_weight.T
+
+
+def mlp_init_orthogonal(key: jax.Array, sizes: tuple[int, ...], out_gain: float,
+                        hidden_gain: float = 2.0**0.5) -> Params:
+    """Params of an MLP initialised as CleanRL's `layer_init`: orthogonal weights (gain `hidden_gain` for
+    hidden layers, `out_gain` for the output layer), zero biases."""
+    keys = jax.random.split(key, len(sizes) - 1)
+    params = {}
+    for i, (k, fan_in, fan_out) in enumerate(zip(keys, sizes[:-1], sizes[1:])):
+        gain = out_gain if i == len(sizes) - 2 else hidden_gain
+        params[f"layer_{i}"] = {"w": orthogonal(k, fan_in, fan_out, gain), "b": jnp.zeros((fan_out,), jnp.float32)}
+    return params
+
+
+def mlp_apply(params: Params, x: jax.Array, activation=jax.nn.relu) -> jax.Array:
+    """Forward pass: `activation` (ReLU, as the study's nets) between layers, linear output; `x` is [..., in]."""
     n = len(params)
     for i in range(n):
         layer = params[f"layer_{i}"]
         x = x @ layer["w"] + layer["b"]
         if i < n - 1:
-            x = jax.nn.relu(x)
+            x = activation(x)
     return x
 
 
