@@ -83,10 +83,12 @@ def _config_page() -> str:
         lines.append(f"| `{key}` | {_cell(default)} | {EXPERIMENT_MINIMA[key]} | {EXPERIMENT_HELP[key]} |")
     for algo in agents.ALGORITHMS:
         config_cls = agents.get(algo).Config
-        study = {row["env"]: row for row in presets.list_presets()
-                 if row["algo"] == algo and row["preset"] == presets.DEFAULT_PRESET}
+        rows = [row for row in presets.list_presets() if row["algo"] == algo]
+        names = list(dict.fromkeys(row["preset"] for row in rows))  # study if it has one (PPO: cleanrl)
+        shown = presets.DEFAULT_PRESET if presets.DEFAULT_PRESET in names else names[0]
+        study = {row["env"]: row for row in rows if row["preset"] == shown}
         lines += ["", f"## {algo}", "", inspect.getdoc(config_cls) or "", "",
-                  "| field | kind | default | what it is | `study` preset: value and source |", "|---|---|---|---|---|"]
+                  f"| field | kind | default | what it is | `{shown}` preset: value and source |", "|---|---|---|---|---|"]
         for f in dataclasses.fields(config_cls):
             kind = "traced" if f.name in fields.traced_fields(config_cls) else "static"
             study_cells = "<br>".join(
