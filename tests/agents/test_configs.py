@@ -81,7 +81,7 @@ def test_preset_listing_has_a_source_for_every_value():
         presets.get_preset("dqn", "CartPole-v0", "best")
 
 
-@pytest.mark.parametrize("algo", agents.ALGORITHMS)
+@pytest.mark.parametrize("algo", ["reinforce", "dqn"])
 def test_an_env_without_presets_trains_with_the_config_defaults_unless_one_is_named(algo):
     from gymlab.configs.experiment import resolve_config
 
@@ -90,6 +90,30 @@ def test_an_env_without_presets_trains_with_the_config_defaults_unless_one_is_na
     assert resolve_config(algo, "CartPole-v0").preset == "study"
     with pytest.raises(ValueError, match=f"no presets for {algo} on CartPole-v1"):
         resolve_config(algo, "CartPole-v1", preset="study")
+
+
+@pytest.mark.parametrize("algo, env", [("dqn", "CartPole-v1"), ("ppo", "CartPole-v1"), ("ppo", "Acrobot-v1")])
+def test_the_default_name_resolves_again_as_config_yaml_and_sweep_cells_pass_it(algo, env):
+    from gymlab.configs.experiment import resolve_config
+
+    cfg = resolve_config(algo, env, overrides=[("gamma", "0.9")])
+    again = resolve_config(algo, env, preset=cfg.preset, overrides=[("gamma", "0.9")])
+    assert cfg.preset == again.preset == "default" and again.agent == cfg.agent
+
+
+def test_ppo_has_no_study_preset_trains_with_cleanrls_defaults_and_names_its_own():
+    from gymlab.configs.experiment import resolve_config
+
+    assert resolve_config("ppo", "CartPole-v0").agent == agents.get("ppo").Config()  # CleanRL's Args
+    assert presets.get_preset("ppo", "CartPole-v0", "cleanrl") == agents.get("ppo").Config()
+    zoo = resolve_config("ppo", "CartPole-v1", preset="zoo")
+    assert (zoo.agent.num_envs, zoo.agent.num_steps, zoo.agent.update_epochs, zoo.episodes) == (8, 32, 20, 600)
+    with pytest.raises(ValueError, match="no preset 'study' for ppo on CartPole-v1; known:"):
+        resolve_config("ppo", "CartPole-v1", preset="study")
+    rows = {(r["env"], r["preset"]): r for r in presets.list_presets() if r["algo"] == "ppo"}
+    assert set(rows) == {("CartPole-v0", "cleanrl"), ("CartPole-v1", "cleanrl"), ("Acrobot-v1", "cleanrl"),
+                         ("CartPole-v1", "zoo"), ("Acrobot-v1", "zoo")}
+    assert "rl-baselines3-zoo" in rows["CartPole-v1", "zoo"]["sources"]["gae_lambda"]
 
 
 def test_tuned_presets_carry_their_episode_budget_and_name_their_search():

@@ -67,6 +67,8 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
 
     # gymnasium:Acrobot-v1 takes gymlab's Acrobot-v1 presets; an env without any (CartPole-v1, most
     # Gymnasium envs) trains with the Config defaults unless a preset is named
+    if name == "default":  # the name returned below for the Config defaults (config.yaml, sweep cells)
+        return "default", {}
     base_id = preset_env(env_id) if is_gymnasium(env_id) else env_id
     if base_id is None or not presets.has_presets(algo, base_id):
         if name is not None:
