@@ -19,6 +19,8 @@ CASES = {  # floor.py, reinforce_steps.py and small_experiment.py run through li
     "cli_startup": (["cli_startup.py", "--repeat", "1"], ["gymlab presets"]),
     "halving": (["halving.py", "--algo", "reinforce", "--cells", "3", "--runs", "2", "--episodes", "4", "--chunk", "2",
                  "--eta", "2", "--rungs", "2", "--confirm", "2"], ["ratio halving / full: whole command", "winner: "]),
+    "ppo_speed": (["ppo_speed.py", "--quick", "--profile"], ["fixed iterations:", "run_episodes(", "gymlab/torch: ",
+                                                            "rollout "]),
     "reinforce_prefix": (["reinforce_prefix.py", "--trials", "1", "--longest", "30", "--envs", "CartPole-v0"],
                          ["CartPole-v0: K=40: same bits"]),
 }

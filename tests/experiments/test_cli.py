@@ -19,7 +19,7 @@ def assert_one_line_error(code, out, err, *fragments):
 
 
 @pytest.mark.parametrize(("args", "fragment"), [
-    (["train", "ppo", "CartPole-v0"], "unknown algorithm 'ppo'"),
+    (["train", "sac", "CartPole-v0"], "unknown algorithm 'sac'"),
     (["train", "dqn", "Pong-v5"], "unknown environment 'Pong-v5'"),
     (["train", "dqn", "CartPole-v0", "--preset", "nope"], "no preset 'nope'"),
     (["train", "dqn", "CartPole-v0", "--set", "eps_ends=0.1"], "did you mean 'eps_end'"),

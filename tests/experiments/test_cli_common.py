@@ -81,7 +81,7 @@ def test_presets_json_is_data(cli):
 @pytest.mark.parametrize("args", [
     ["plot", "nowhere"], ["report", "nowhere"], ["export", "nowhere", "--tensorboard", "tb"],
     ["evaluate", "nowhere"], ["render", "nowhere", "--out", "a.gif"],
-    ["train", "ppo", "CartPole-v0"], ["sweep", "dqn", "CartPole-v0", "--grid", "lrr=1e-3"],
+    ["train", "sac", "CartPole-v0"], ["sweep", "dqn", "CartPole-v0", "--grid", "lrr=1e-3"],
     ["reproduce", "--runs", "2", "--episodes", "4", "--validation", "nowhere"],
     ["presets", "--bogus"],
 ], ids=lambda a: a[0])

@@ -69,7 +69,7 @@ def test_bad_values_raise_one_line_errors(fake, overrides, message):
 
 def test_unknown_algorithm_environment_and_preset(fake):
     with pytest.raises(ValueError, match="unknown algorithm"):
-        resolve_config("ppo", "CartPole-v0")
+        resolve_config("sac", "CartPole-v0")
     with pytest.raises(ValueError, match="unknown environment"):
         resolve_config("fake", "MountainCar-v0")
     with pytest.raises(ValueError, match="unknown preset"):

@@ -76,7 +76,7 @@ def test_out_none_makes_a_new_timestamped_folder_under_runs(study_and_tuned, tmp
 
 
 @pytest.mark.parametrize("call, args", [
-    (dict(algo="ppo"), ["ppo", "CartPole-v0"]),
+    (dict(algo="sac"), ["sac", "CartPole-v0"]),
     (dict(env="CartPole-v9"), ["reinforce", "CartPole-v9"]),
     (dict(preset="fast"), ["reinforce", "CartPole-v0", "--preset", "fast"]),
     (dict(lr_polcy=1e-3), ["reinforce", "CartPole-v0", "--set", "lr_polcy=1e-3"]),

@@ -86,6 +86,8 @@ PRESETS: dict[tuple[str, str], dict[str, tuple[Any, str]]] = {
 # (env, preset) -> {experiment key: (value, source)}: episodes that cover the zoo's n_timesteps (the lr
 # and clip range are 0 after CartPole's 1e5 steps, so later episodes only measure the learned policy).
 EXPERIMENT: dict[tuple[str, str], dict[str, tuple[Any, str]]] = {
-    ("CartPole-v1", "zoo"): {"episodes": (600, f"{ZOO}: n_timesteps 1e5 end within 600 episodes")},
-    ("Acrobot-v1", "zoo"): {"episodes": (3000, f"{ZOO}: n_timesteps 1e6, about 3000 episodes cover 3e5 steps")},
+    ("CartPole-v1", "zoo"): {"episodes": (600, f"{ZOO}: n_timesteps 1e5 end within 600 episodes (2.1e5-2.5e5 "
+                                                "steps measured, bench/ppo_learning.py)")},
+    ("Acrobot-v1", "zoo"): {"episodes": (3000, f"{ZOO}: n_timesteps 1e6 cut to 3000 episodes (2.9e5-3.0e5 steps "
+                                                "measured: every run had solved by 9e4, bench/ppo_learning.py)")},
 }
