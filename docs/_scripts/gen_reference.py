@@ -88,7 +88,8 @@ def _config_page() -> str:
         shown = presets.DEFAULT_PRESET if presets.DEFAULT_PRESET in names else names[0]
         study = {row["env"]: row for row in rows if row["preset"] == shown}
         lines += ["", f"## {algo}", "", inspect.getdoc(config_cls) or "", "",
-                  f"| field | kind | default | what it is | `{shown}` preset: value and source |", "|---|---|---|---|---|"]
+                  f"| field | kind | default | what it is | `{shown}` preset: value and source |",
+                  "|---|---|---|---|---|"]
         for f in dataclasses.fields(config_cls):
             kind = "traced" if f.name in fields.traced_fields(config_cls) else "static"
             study_cells = "<br>".join(

@@ -1,7 +1,9 @@
 """Update parity with the PyTorch reference: the same initial weights and the same 200 mini-batches (DQN)
 or episodes (REINFORCE) through gymlab's update and the reference's give the same parameters (within
 `TOL`), for both envs' widths, AMSGrad on and off and every clipping mode (DQN), Adam and SGD and the
-gamma^t factor on and off (REINFORCE). Needs torch (gymlab[reference]); imported only when it is there.
+gamma^t factor on and off (REINFORCE). PPO: 50 iterations on the same random rollouts and minibatch orders
+(`ppo_parity`, tests/reference/test_ppo_parity.py; not yet in the faithfulness record's cases). Needs torch
+(gymlab[reference]); imported only when it is there.
 
 tests/reference/ asserts every case; the reproduction's faithfulness record (faithfulness.record)
 measures them and saves the largest differences.
@@ -15,6 +17,7 @@ The update itself does not depend on the batch size or the episode length.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from typing import Any
 
@@ -25,10 +28,13 @@ import torch
 
 from gymlab.agents.core import networks
 from gymlab.agents.dqn import loop as dqn
+from gymlab.agents.ppo import loop as ppo
+from gymlab.agents.ppo import losses as ppo_losses
 from gymlab.agents.reinforce import loop as reinforce
 from gymlab.configs.presets import get_preset
 from gymlab.reference import dqn as ref_dqn
 from gymlab.reference import nets
+from gymlab.reference import ppo as ref_ppo
 from gymlab.reference import reinforce as ref_reinforce
 
 UPDATES = 200
@@ -212,8 +218,111 @@ def reinforce_parity(config: reinforce.Config, env_id: str, reward: float, seed:
             "value": max_abs_diff(carry["value"], agent.value), "loss_rel": loss_rel}
 
 
+PPO_UPDATES = 50  # PPO iterations: each update_epochs x num_minibatches Adam steps
+# CleanRL's defaults shrunk to 4 envs x 16 steps, 2 epochs of 2 minibatches (fast); the lr anneals to 0
+# over 64 iterations, so the annealing acts within the 50 (CleanRL's 500000 steps would move it by 0.6 %).
+# A power of two: gymlab's jitted fraction is float32 even under x64 (1 - i * float32(1/n)), 6e-8 off
+# CleanRL's double for other n, which parts float64 parameters by ~2e-10 in 50 updates; i/64 is exact.
+PPO_SMALL = dict(num_envs=4, num_steps=16, update_epochs=2, num_minibatches=2, anneal_timesteps=64 * 64)
+
+
+def ppo_cases() -> list[Case]:
+    """CleanRL's defaults (shrunk) on both envs' shapes, and each option that changes the update."""
+    base = ppo.Config(**PPO_SMALL)
+    variants = [
+        ("CartPole-v1", "CleanRL defaults (shrunk)", {}),
+        ("Acrobot-v1", "CleanRL defaults (shrunk)", {}),
+        ("CartPole-v1", "clip_vloss off", {"clip_vloss": False}),
+        ("CartPole-v1", "norm_adv off", {"norm_adv": False}),
+        ("CartPole-v1", "anneal_clip on", {"anneal_clip": True}),
+        ("CartPole-v1", "anneal_lr off", {"anneal_lr": False}),
+        ("CartPole-v1", "lr annealed to 0 from iteration 33", {"anneal_timesteps": 64 * 32}),
+        ("CartPole-v1", "4 epochs x 8 minibatches", {"update_epochs": 4, "num_minibatches": 8}),
+    ]
+    return [Case("ppo", env_id, label, dataclasses.replace(base, **fields)) for env_id, label, fields in variants]
+
+
+def ppo_rollout(rng: np.random.Generator, forward, params, config, obs_dim: int, num_actions: int, dtype):
+    """A random rollout [T, N] and the next obs's values [N]: random obs, actions, rewards and ends (5 %);
+    the logprobs and values those of the current `params` plus noise (N(0, 0.1)), so that ratios start near
+    1 and both clippings act on a few samples, as in a real update."""
+    T, N = config.num_steps, config.num_envs
+    obs = rng.normal(size=(T, N, obs_dim)).astype(dtype)
+    action = rng.integers(0, num_actions, (T, N)).astype(np.int32)
+    logprob, value, next_value = forward(params, obs, action, rng.normal(size=(N, obs_dim)).astype(dtype))
+
+    def noisy(x):
+        return (np.asarray(x) + 0.1 * rng.normal(size=x.shape)).astype(dtype)
+
+    return {"obs": obs, "action": action, "logprob": noisy(logprob), "value": noisy(value),
+            "reward": rng.normal(size=(T, N)).astype(dtype), "done": rng.random((T, N)) < 0.05,
+            "next_value": np.array(next_value, dtype)}
+
+
+def _ppo_forward(params, obs, action, next_obs):
+    """(ln pi(action | obs), V(obs), V(next_obs)) under `params`."""
+    logits = networks.mlp_apply(params["actor"], obs, jnp.tanh)
+    value = networks.mlp_apply(params["critic"], obs, jnp.tanh)[..., 0]
+    next_value = networks.mlp_apply(params["critic"], next_obs, jnp.tanh)[..., 0]
+    return ppo_losses.log_prob(logits, action), value, next_value
+
+
+def ppo_parity(config: ppo.Config, env_id: str, seed: int = 0, dtype=np.float32) -> dict[str, float]:
+    """Largest parameter differences (actor, critic) after PPO_UPDATES updates of gymlab's PPOTrainer.update
+    and the reference's CleanRL update from the same initial weights on the same random rollouts and
+    minibatch orders, the largest relative difference of their mean losses, and the largest difference of
+    the reference's GAE loop from gymlab's `gae` on those rollouts. float64 (`dtype`) runs JAX under
+    jax.enable_x64, torch in double, the hyperparameters from the config's own values."""
+    x64 = np.dtype(dtype) == np.float64
+    with jax.enable_x64(True) if x64 else contextlib.nullcontext():
+        return _ppo_parity(config, env_id, seed, dtype)
+
+
+def _ppo_parity(config, env_id, seed, dtype):
+    trainer = ppo.PPOTrainer(config, env_id)
+    ka, kc = jax.random.split(jax.random.PRNGKey(seed))
+    params = as_dtype({"actor": networks.mlp_init_orthogonal(ka, trainer.actor_sizes, out_gain=0.01),
+                       "critic": networks.mlp_init_orthogonal(kc, trainer.critic_sizes, out_gain=1.0)}, dtype)
+    hp = hp_as(trainer, config, dtype)
+    # what update() reads of a carry (trainer.init would also reset the envs)
+    carry = {"params": params, "opt_state": trainer.optimizer.init(params), "hp": hp,
+             "iteration": jnp.zeros((), jnp.int32), "finite": jnp.array(True)}
+    agent = ref_ppo.Agent(config, trainer.obs_dim, trainer.num_actions).to(getattr(torch, np.dtype(dtype).name))
+    nets.load_gymlab(agent.actor, params["actor"])
+    nets.load_gymlab(agent.critic, params["critic"])
+    optimizer = ref_ppo.make_optimizer(agent, config)
+    update, forward, gae = jax.jit(trainer.update), jax.jit(_ppo_forward), jax.jit(ppo_losses.gae)
+    loss_rel, gae_diff = 0.0, 0.0
+    rng = np.random.default_rng(seed)
+    for iteration in range(1, PPO_UPDATES + 1):
+        roll = ppo_rollout(rng, forward, carry["params"], config, trainer.obs_dim, trainer.num_actions, dtype)
+        adv, ret = (np.asarray(x) for x in gae(roll["reward"], roll["value"], roll["done"], roll["next_value"],
+                                                hp["gamma"], hp["gae_lambda"]))
+        batch = {k: roll[k] for k in ("obs", "action", "logprob", "value", "reward", "done")}
+        batch |= {"advantages": adv, "returns": ret}
+        perms = np.stack([rng.permutation(config.batch_size) for _ in range(config.update_epochs)]).astype(np.int32)
+        carry, stats = update(carry, jax.tree.map(jnp.asarray, batch), jnp.asarray(perms))
+        ref_stats = ref_ppo.update(agent, optimizer, batch, perms, config, iteration)
+        loss_rel = max(loss_rel, _rel(float(stats["loss"]), ref_stats["loss"]))
+        gae_diff = max(gae_diff, _ppo_gae_diff(roll, adv, ret, config))
+    return {"actor": max_abs_diff(carry["params"]["actor"], agent.actor),
+            "critic": max_abs_diff(carry["params"]["critic"], agent.critic), "loss_rel": loss_rel, "gae": gae_diff}
+
+
+def _ppo_gae_diff(roll: dict, adv: np.ndarray, ret: np.ndarray, config) -> float:
+    """Largest |reference - gymlab| of the advantages and returns of one rollout. CleanRL's dones[t] marks
+    an episode starting at step t, gymlab's done[t] one ending after it: dones[t + 1] = done[t]."""
+    done = torch.as_tensor(roll["done"]).to(torch.as_tensor(roll["reward"]).dtype)
+    dones = torch.cat([torch.zeros_like(done[:1]), done[:-1]])
+    ref_adv, ref_ret = ref_ppo.gae(torch.as_tensor(roll["reward"]), torch.as_tensor(roll["value"]), dones,
+                                   torch.as_tensor(roll["next_value"]), done[-1], config.gamma, config.gae_lambda)
+    return max(float(np.max(np.abs(ref_adv.numpy() - adv))), float(np.max(np.abs(ref_ret.numpy() - ret))))
+
+
 def measure(case: Case, seed: int = 0) -> dict[str, float]:
-    """The differences of one case (dqn_parity's or reinforce_parity's)."""
+    """The differences of one case (dqn_parity's, reinforce_parity's or ppo_parity's)."""
     if case.algo == "dqn":
         return dqn_parity(case.config, case.env_id, seed)
+    if case.algo == "ppo":
+        return ppo_parity(case.config, case.env_id, seed)
     return reinforce_parity(case.config, case.env_id, case.reward, seed)

@@ -16,6 +16,11 @@ compares gymlab's compiled trainer instead with the PyTorch reference (`gymlab.r
 `gymlab[reference]`) on `gymnasium:ENV`, trained in worker processes into OUT/pytorch
 (`faithfulness.reference_runs`; finished runs are reused on a rerun); validation.json then names the
 other side "pytorch". The tests are the same, plus one on each run's mean length over all episodes.
+
+    gymlab validate ppo --env CartPole-v1 --reference pytorch
+
+compares gymlab's PPO with CleanRL's ppo.py in PyTorch; CartPole-v1 has no presets, so both sides train
+with the Config defaults (CleanRL's) and the folder is results/validate-ppo-CartPole-v1-default.
 """
 
 from __future__ import annotations
@@ -33,19 +38,20 @@ ALPHA = 0.05
 
 
 def validate(
-    algo: str = "reinforce", env_id: str = "Acrobot-v1", preset: str = "study", runs: int = 8,
+    algo: str = "reinforce", env_id: str = "Acrobot-v1", preset: str | None = None, runs: int = 8,
     episodes: int = 500, seed: int = 0, chunk_episodes: int = 50, out: str | Path | None = None,
     quiet: bool = True, reference: str | None = None, reference_runs: int | None = None, workers: int = 2,
 ) -> dict[str, Any]:
     """Train both sides (or resume / reuse complete folders) and compare them; the validation.json dict.
-    `reference="pytorch"`: the other side is the PyTorch reference (`reference_runs` runs, default `runs`,
-    in `workers` processes) instead of gymnasium:ENV through the host loop."""
+    `preset` None: the study preset where (algo, env) has presets, else the Config defaults (PPO on
+    CartPole-v1). `reference="pytorch"`: the other side is the PyTorch reference (`reference_runs` runs,
+    default `runs`, in `workers` processes) instead of gymnasium:ENV through the host loop."""
     from gymlab.experiments import runner
     from gymlab.store import files as _io
 
-    out = Path(out) if out is not None else Path("results") / f"validate-{algo}-{env_id}-{preset}"
     compiled, other = side_configs(algo, env_id, preset, runs, episodes, seed, chunk_episodes, reference,
                                    reference_runs)
+    out = Path(out) if out is not None else Path("results") / f"validate-{algo}-{env_id}-{compiled.preset}"
     if reference is not None:
         from gymlab.faithfulness import reference_runs as ref
 
@@ -57,7 +63,8 @@ def validate(
     else:
         ref.run_reference(other, out / name, workers=workers, quiet=quiet)
     report = compare_folders(out / "compiled", out / name, other=name)
-    report["command"] = (f"gymlab validate {algo} --env {env_id} --preset {preset} --runs {runs} "
+    named = "" if compiled.preset == "default" else f" --preset {compiled.preset}"  # "default" is no preset
+    report["command"] = (f"gymlab validate {algo} --env {env_id}{named} --runs {runs} "
                          f"--episodes {episodes} --seed {seed} --out {out}")
     if reference is not None:
         report["command"] += f" --reference {reference} --reference-runs {other.runs}"
@@ -65,7 +72,7 @@ def validate(
     return report
 
 
-def side_configs(algo: str, env_id: str, preset: str, runs: int, episodes: int, seed: int, chunk_episodes: int,
+def side_configs(algo: str, env_id: str, preset: str | None, runs: int, episodes: int, seed: int, chunk_episodes: int,
                  reference: str | None = None, reference_runs: int | None = None
                  ) -> tuple[ExperimentConfig, ExperimentConfig]:
     """The resolved configs of the compiled side and of the other side (gymnasium:ENV; for the reference,

@@ -1,9 +1,9 @@
-"""A PyTorch reference of gymlab's two algorithms, to check gymlab against the study's own stack.
+"""A PyTorch reference of gymlab's algorithms, to check gymlab against the study's own stack.
 
 DQN is the PyTorch DQN tutorial's loop (`reference.dqn`), REINFORCE with baseline is gymlab's `study`
-definition written in plain PyTorch (`reference.reinforce`); both train on Gymnasium's own envs. Needs
-the optional extra `gymlab[reference]` (torch). gymlab's core never imports this package: only
-`gymlab validate --reference pytorch` (lazily) and the parity tests do.
+definition written in plain PyTorch (`reference.reinforce`), PPO is CleanRL's ppo.py (`reference.ppo`);
+all train on Gymnasium's own envs. Needs the optional extra `gymlab[reference]` (torch). gymlab's core
+never imports this package: only `gymlab validate --reference pytorch` (lazily) and the parity tests do.
 
     from gymlab import reference
     records, params = reference.train_run("dqn", config, "CartPole-v0", episodes=600, seed=7)
@@ -15,7 +15,7 @@ from typing import Any
 
 from gymlab.errors import GymlabError
 
-ALGORITHMS = ("dqn", "reinforce")
+ALGORITHMS = ("dqn", "reinforce", "ppo")
 
 
 def require_torch() -> Any:
@@ -28,7 +28,7 @@ def require_torch() -> Any:
 
 
 def module(algo: str) -> Any:
-    """The reference module of `algo` ("dqn" or "reinforce"); ValueError for anything else."""
+    """The reference module of `algo` (one of ALGORITHMS); ValueError for anything else."""
     if algo not in ALGORITHMS:
         raise ValueError(f"no PyTorch reference of {algo!r}; known: {', '.join(ALGORITHMS)}")
     require_torch()

@@ -160,9 +160,10 @@ class PPOTrainer(base.Trainer):
         """CleanRL's 1 - (iteration - 1) / num_iterations (iteration counted from 1), floored at 0."""
         c = self.config
         if not c.anneal_lr and not c.anneal_clip:
-            return jnp.float32(1.0)
+            return jnp.ones((), carry["hp"]["lr"].dtype)
         iterations = max(c.anneal_timesteps // c.batch_size, 1)
-        return jnp.maximum(1.0 - carry["iteration"].astype(jnp.float32) / iterations, 0.0)
+        dtype = carry["hp"]["lr"].dtype  # float32 as trained; float64 in the x64 parity checks
+        return jnp.maximum(1.0 - carry["iteration"].astype(dtype) / iterations, 0.0)
 
     def record(self, carry, records, count, rows, ended, n):
         """Write the episodes that ended ([T, N] in (step, env) order) from position `count`: the first

@@ -27,7 +27,7 @@ def gae(reward, value, done, next_value, gamma, lam):
     def back(carry, x):
         gae_next, value_next = carry
         r, v, d = x
-        nonterminal = 1.0 - d.astype(jnp.float32)
+        nonterminal = 1.0 - d.astype(v.dtype)
         delta = r + gamma * value_next * nonterminal - v
         gae_t = delta + gamma * lam * nonterminal * gae_next
         return (gae_t, v), gae_t
