@@ -95,3 +95,4 @@ nav:
       - Performance: explanation/performance.md
       - The reproduction report: reproduction/report.md
       - Tuning the presets: tuning.md
+      - "PPO: learning, faithfulness, speed": ppo.md
