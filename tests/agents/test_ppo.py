@@ -155,9 +155,17 @@ def test_bad_values_are_refused_by_name(bad, message):
         Config(**bad)
 
 
-def test_ppo_has_no_host_loop_yet():
-    with pytest.raises(TypeError, match="dqn.Config or reinforce.Config"):
+def test_ppo_has_no_host_loop_and_says_so_before_any_folder(tmp_path):
+    import subprocess
+    import sys
+
+    with pytest.raises(ValueError, match="ppo has no host loop for gymnasium:CartPole-v1"):
         agents.get("ppo").make_trainer(Config(), "gymnasium:CartPole-v1")
+    code = "import sys; from gymlab.cli import main; sys.argv = ['gymlab'] + sys.argv[1:]; main()"
+    done = subprocess.run([sys.executable, "-c", code, "train", "ppo", "gymnasium:CartPole-v1", "--runs", "1",
+                           "--episodes", "2", "--out", str(tmp_path / "out")], capture_output=True, text=True)
+    assert done.returncode == 2 and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "ppo has no host loop" in done.stderr and not (tmp_path / "out").exists()
 
 
 def test_record_keys_are_the_contract_plus_update_statistics():

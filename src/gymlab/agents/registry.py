@@ -12,6 +12,7 @@ from types import ModuleType
 from typing import Any
 
 ALGORITHMS = ("dqn", "reinforce", "ppo")
+HOST_LOOP = ("dqn", "reinforce")  # the algorithms agents/host/ steps on gymnasium:<id> envs (one env per run)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,10 +37,20 @@ class Algorithm:
                 raise
             return None
 
+    def check_env(self, env_id: str) -> None:
+        """ValueError (one line) where this algorithm cannot train on `env_id`: a gymnasium:<id> env
+        without a host loop for it (PPO steps num_envs envs per run inside the compiled program)."""
+        from gymlab.envs.specs import is_gymnasium
+
+        if is_gymnasium(env_id) and self.name not in HOST_LOOP:
+            raise ValueError(f"{self.name} has no host loop for {env_id}: gymnasium:<id> envs train with "
+                             f"{' or '.join(HOST_LOOP)}; {self.name} trains on gymlab's compiled envs")
+
     def make_trainer(self, config: Any, env_id: str) -> Any:
         """The trainer of `config` on `env_id`: compiled, or a host loop for gymnasium:<id>."""
         from gymlab.envs.specs import is_gymnasium
 
+        self.check_env(env_id)
         if is_gymnasium(env_id):
             from gymlab.agents.host import trainers as hostloop
 

@@ -18,6 +18,15 @@ def get_algo(name: str) -> Any:
     return agents.get(name)
 
 
+def check_env(algo: str, env_id: str) -> None:
+    """ValueError (one line) where the registered algorithm `algo` cannot train on `env_id` (PPO on a
+    gymnasium:<id> env: no host loop); checked when the config is resolved, before any folder exists."""
+    from gymlab import agents
+
+    if algo in agents.ALGORITHMS:
+        agents.get(algo).check_env(env_id)
+
+
 def is_host_loop(trainer: Any) -> bool:
     """Whether `trainer` steps a real Gymnasium env (gymnasium:<id>) in a host loop, not a JAX env."""
     return hasattr(trainer, "batched")

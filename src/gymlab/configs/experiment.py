@@ -165,6 +165,7 @@ def resolve_config(
 
     module = algorithms.get_algo(algo)
     get_spec(env)
+    algorithms.check_env(algo, env)
     file_values = load_yaml_config(config_file) if config_file is not None else {}
     file_values = _check_identity(file_values, algo, env, config_file)
     preset = preset if preset is not None else file_values.pop("preset", None)
