@@ -8,14 +8,14 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import Json, Quiet, emit_json, jax_command
+from gymlab.cli._common import ALGORITHM_CHOICES, Json, Quiet, emit_json, jax_command
 
 
 def validate(
-    algo: Annotated[str, typer.Argument(help="Algorithm: reinforce, dqn or ppo.")] = "reinforce",
+    algo: Annotated[str, typer.Argument(help=f"Algorithm: {ALGORITHM_CHOICES}.")] = "reinforce",
     env: Annotated[str, typer.Option(help="A gymlab env id; its gymnasium: twin is the other side.")] = "Acrobot-v1",
     preset: Annotated[str | None, typer.Option(
-        help="Preset of both sides (default: study where the env has presets, else the Config defaults).")] = None,
+        help="Preset of both sides (default: study where the pair has one, else the Config defaults).")] = None,
     runs: Annotated[int, typer.Option(min=2, help="Runs per side.")] = 8,
     episodes: Annotated[int, typer.Option(min=1, help="Episodes per run.")] = 500,
     seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="Experiment seed of both sides.")] = 0,

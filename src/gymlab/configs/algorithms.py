@@ -88,7 +88,6 @@ def get_preset(algo: str, env_id: str, name: str | None) -> tuple[str, dict[str,
     if name is None:  # presets exist, but no "study" (PPO): the Config defaults, as without presets
         return "default", {}
 
-    resolved = name
     preset = presets.get_preset(algo, env_id, name)
     values = dict(preset) if isinstance(preset, dict) else dataclasses.asdict(preset)
-    return resolved, {**presets.experiment_values(algo, env_id, name), **values}
+    return name, {**presets.experiment_values(algo, env_id, name), **values}

@@ -221,8 +221,7 @@ def reinforce_parity(config: reinforce.Config, env_id: str, reward: float, seed:
 PPO_UPDATES = 50  # PPO iterations: each update_epochs x num_minibatches Adam steps
 # CleanRL's defaults shrunk to 4 envs x 16 steps, 2 epochs of 2 minibatches (fast); the lr anneals to 0
 # over 64 iterations, so the annealing acts within the 50 (CleanRL's 500000 steps would move it by 0.6 %).
-# A power of two: gymlab's jitted fraction is float32 even under x64 (1 - i * float32(1/n)), 6e-8 off
-# CleanRL's double for other n, which parts float64 parameters by ~2e-10 in 50 updates; i/64 is exact.
+# A power of two, so i/64 is exact in float32 too (chosen while gymlab's fraction was float32 under x64).
 PPO_SMALL = dict(num_envs=4, num_steps=16, update_epochs=2, num_minibatches=2, anneal_timesteps=64 * 64)
 
 
@@ -261,10 +260,8 @@ def ppo_rollout(rng: np.random.Generator, forward, params, config, obs_dim: int,
 
 def _ppo_forward(params, obs, action, next_obs):
     """(ln pi(action | obs), V(obs), V(next_obs)) under `params`."""
-    logits = networks.mlp_apply(params["actor"], obs, jnp.tanh)
-    value = networks.mlp_apply(params["critic"], obs, jnp.tanh)[..., 0]
-    next_value = networks.mlp_apply(params["critic"], next_obs, jnp.tanh)[..., 0]
-    return ppo_losses.log_prob(logits, action), value, next_value
+    logp = ppo_losses.log_prob(ppo.policy_logits(params, obs), action)
+    return logp, ppo.state_value(params, obs), ppo.state_value(params, next_obs)
 
 
 def ppo_parity(config: ppo.Config, env_id: str, seed: int = 0, dtype=np.float32) -> dict[str, float]:
@@ -281,8 +278,7 @@ def ppo_parity(config: ppo.Config, env_id: str, seed: int = 0, dtype=np.float32)
 def _ppo_parity(config, env_id, seed, dtype):
     trainer = ppo.PPOTrainer(config, env_id)
     ka, kc = jax.random.split(jax.random.PRNGKey(seed))
-    params = as_dtype({"actor": networks.mlp_init_orthogonal(ka, trainer.actor_sizes, out_gain=0.01),
-                       "critic": networks.mlp_init_orthogonal(kc, trainer.critic_sizes, out_gain=1.0)}, dtype)
+    params = as_dtype(trainer.init_params(ka, kc), dtype)
     hp = hp_as(trainer, config, dtype)
     # what update() reads of a carry (trainer.init would also reset the envs)
     carry = {"params": params, "opt_state": trainer.optimizer.init(params), "hp": hp,

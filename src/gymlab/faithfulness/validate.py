@@ -19,8 +19,8 @@ other side "pytorch". The tests are the same, plus one on each run's mean length
 
     gymlab validate ppo --env CartPole-v1 --reference pytorch
 
-compares gymlab's PPO with CleanRL's ppo.py in PyTorch; CartPole-v1 has no presets, so both sides train
-with the Config defaults (CleanRL's) and the folder is results/validate-ppo-CartPole-v1-default.
+compares gymlab's PPO with CleanRL's ppo.py in PyTorch; PPO has no study preset, so without --preset both
+sides train with the Config defaults (CleanRL's) and the folder is results/validate-ppo-CartPole-v1-default.
 """
 
 from __future__ import annotations
@@ -43,9 +43,9 @@ def validate(
     quiet: bool = True, reference: str | None = None, reference_runs: int | None = None, workers: int = 2,
 ) -> dict[str, Any]:
     """Train both sides (or resume / reuse complete folders) and compare them; the validation.json dict.
-    `preset` None: the study preset where (algo, env) has presets, else the Config defaults (PPO on
-    CartPole-v1). `reference="pytorch"`: the other side is the PyTorch reference (`reference_runs` runs,
-    default `runs`, in `workers` processes) instead of gymnasium:ENV through the host loop."""
+    `preset` None: the study preset where (algo, env) has one, else the Config defaults (PPO).
+    `reference="pytorch"`: the other side is the PyTorch reference (`reference_runs` runs, default
+    `runs`, in `workers` processes) instead of gymnasium:ENV through the host loop."""
     from gymlab.experiments import runner
     from gymlab.store import files as _io
 

@@ -28,6 +28,16 @@ EXTRA_RECORDS = ("entropy", "approx_kl", "clip_frac")
 UPDATE_STATS = ("loss", "value_mean", *EXTRA_RECORDS)
 
 
+def policy_logits(params, obs):
+    """The actor's logits of `obs` [..., obs_dim] (tanh hidden layers, as CleanRL's Agent)."""
+    return networks.mlp_apply(params["actor"], obs, jnp.tanh)
+
+
+def state_value(params, obs):
+    """The critic's V(obs) [...]."""
+    return networks.mlp_apply(params["critic"], obs, jnp.tanh)[..., 0]
+
+
 class PPOTrainer(base.Trainer):
     """One run of PPO; `run_episodes` is a while_loop of (rollout + GAE + update) until n episodes end."""
 
@@ -85,8 +95,7 @@ class PPOTrainer(base.Trainer):
         def step(carry, k):
             k_act, k_env = jax.random.split(k)
             obs = carry["obs"]
-            logits = networks.mlp_apply(carry["params"]["actor"], obs, jnp.tanh)
-            value = networks.mlp_apply(carry["params"]["critic"], obs, jnp.tanh)[:, 0]
+            logits, value = policy_logits(carry["params"], obs), state_value(carry["params"], obs)
             action = jax.random.categorical(k_act, logits).astype(jnp.int32)
             logprob = losses.log_prob(logits, action)
             next_obs, env_state, reward, terminated, truncated, info = jax.vmap(
@@ -95,7 +104,7 @@ class PPOTrainer(base.Trainer):
             reward = reward.astype(jnp.float32)
             learn_reward = reward
             if c.bootstrap_on_truncation:  # SB3: the time limit is not the end of the task
-                final_value = networks.mlp_apply(carry["params"]["critic"], info["final_obs"], jnp.tanh)[:, 0]
+                final_value = state_value(carry["params"], info["final_obs"])
                 learn_reward = reward + jnp.where(truncated & ~terminated, hp["gamma"] * final_value, 0.0)
             done = terminated | truncated
             cum_steps = carry["cum_steps"] + c.num_envs
@@ -112,7 +121,7 @@ class PPOTrainer(base.Trainer):
 
     def advantages(self, carry, traj):
         """GAE(λ) advantages and λ-returns [T, N], bootstrapped from V(next obs) after the rollout."""
-        next_value = networks.mlp_apply(carry["params"]["critic"], carry["obs"], jnp.tanh)[:, 0]
+        next_value = state_value(carry["params"], carry["obs"])
         hp = carry["hp"]
         return losses.gae(traj["reward"], traj["value"], traj["done"], next_value, hp["gamma"], hp["gae_lambda"])
 
@@ -147,8 +156,7 @@ class PPOTrainer(base.Trainer):
     def loss(self, params, mb, hp, clip):
         """CleanRL's loss of one minibatch: pg_loss - ent_coef * entropy + vf_coef * v_loss (and stats)."""
         c = self.config
-        logits = networks.mlp_apply(params["actor"], mb["obs"], jnp.tanh)
-        value = networks.mlp_apply(params["critic"], mb["obs"], jnp.tanh)[:, 0]
+        logits, value = policy_logits(params, mb["obs"]), state_value(params, mb["obs"])
         pg_loss, approx_kl, clip_frac = losses.clipped_surrogate(
             losses.log_prob(logits, mb["action"]), mb["logprob"], mb["advantages"], clip, c.norm_adv)
         v_loss = losses.value_loss(value, mb["value"], mb["returns"], clip, c.clip_vloss)
@@ -190,11 +198,15 @@ class PPOTrainer(base.Trainer):
         lr = hp["lr"] * lr_fraction if self.config.anneal_lr else hp["lr"]
         return optax.chain(torch_optim.clip_grad_norm(hp["max_grad_norm"]), torch_optim.adam(lr, eps=hp["adam_eps"]))
 
+    def init_params(self, k_actor, k_critic):
+        """Actor and critic as CleanRL's layer_init: orthogonal, output gains 0.01 and 1."""
+        return {"actor": networks.mlp_init_orthogonal(k_actor, self.actor_sizes, out_gain=0.01),
+                "critic": networks.mlp_init_orthogonal(k_critic, self.critic_sizes, out_gain=1.0)}
+
     def _init(self, key):
         c = self.config
         key, k_actor, k_critic, k_env = jax.random.split(key, 4)
-        params = {"actor": networks.mlp_init_orthogonal(k_actor, self.actor_sizes, out_gain=0.01),
-                  "critic": networks.mlp_init_orthogonal(k_critic, self.critic_sizes, out_gain=1.0)}
+        params = self.init_params(k_actor, k_critic)
         obs, env_state = jax.vmap(self.env.reset, in_axes=(0, None))(jax.random.split(k_env, c.num_envs),
                                                                      self.env_params)
         zero_i = jnp.zeros((c.num_envs,), jnp.int32)
@@ -215,7 +227,7 @@ class PPOTrainer(base.Trainer):
         }
 
     def _greedy(self, params, obs):
-        return jnp.argmax(networks.mlp_apply(params["actor"], obs, jnp.tanh), axis=-1)
+        return jnp.argmax(policy_logits(params, obs), axis=-1)
 
     def policy_params(self, carry):
         return {"actor": carry["params"]["actor"], "critic": carry["params"]["critic"]}
