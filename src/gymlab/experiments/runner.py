@@ -32,6 +32,7 @@ from gymlab.store import files as _io
 from gymlab.store import records as records_mod
 from gymlab.store import trees as _trees
 from gymlab.store.metadata import CompileClock, experiment_metadata, now
+from gymlab.store.run_source import RunSource
 
 CHECKPOINT_DIR = "checkpoint"
 CHECKPOINT_FILE = "state.safetensors"
@@ -83,8 +84,8 @@ def run_experiment(
     the same for every backend, so one can resume another's. The trainer is its compile group's
     (`configs.experiment.structure`) and every run's traced values go into its carry (`run_hp`), so runs
     of one compile group share their programs. For sweeps (`sweeps/run.py`, any backend): `keys` replace
-    the runs' keys and `finish(out, exp_config, trainer, carries, state, boundary, wall, compile_s)`
-    writes the final files in place of `finish_folder`.
+    the runs' keys and `finish(out, exp_config, trainer, source, state, wall, compile_s)` (`source` a
+    store/run_source.RunSource of the final carries) writes the final files in place of `finish_folder`.
     """
     out = Path(out_dir)
     memory.check_fits(exp_config)  # before the folder is touched
@@ -146,7 +147,8 @@ def _run_locked(exp_config: ExperimentConfig, out, progress, quiet, tb_out, back
                     f"run the same command with --out {out} to resume"
                 ) from None
         with _io.deferred_sigint():
-            finish(out, exp_config, trainer, carries, state, boundary, *elapsed())
+            finish(out, exp_config, trainer, RunSource.held(_device_get(carries), boundary, state.done), state,
+                   *elapsed())
     finally:
         if log is not None:
             log.close()
@@ -295,24 +297,23 @@ def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
     return carries, state
 
 
-def finish_folder(out: Path, exp_config: ExperimentConfig, trainer: Any, carries: Any, state: _Progress,
-                  boundary: tuple[dict[str, np.ndarray], int] | None, wall: float, compile_s: float) -> None:
-    """Write the final files (the continuation state at the last chunk boundary, metadata last, marking
-    the folder complete) and drop the checkpoint."""
+def finish_folder(out: Path, exp_config: ExperimentConfig, trainer: Any, source: RunSource, state: _Progress,
+                  wall: float, compile_s: float) -> None:
+    """Write the final files from the runs' final carries `source` (the continuation state at the last
+    chunk boundary; metadata last, marking the folder complete) and drop the checkpoint."""
     from gymlab.stats import summary
     from gymlab.store import results
 
-    host = _device_get(carries)
     params_dir = out / "params"
     params_dir.mkdir(exist_ok=True)
     for run in range(exp_config.runs):
-        one = {k: v for k, v in _trees.flatten(_device_get(trainer.policy_params(_take(host, run)))).items()}
+        one = _trees.flatten(_take(trainer.policy_params(source.take(range(run, run + 1))), 0))
         _io.write_arrays(results.params_path(out, run), one, metadata={"run": str(run)})
     recs = records_mod.concat_chunks(state.chunks)
     records_mod.write_parquet(out / "records.parquet", recs)
     meta = experiment_metadata(exp_config.to_dict(), "complete", state, wall, compile_s)
     summary.write_summary(out, exp_config.to_dict(), recs, meta["wall_time_s"])
-    continuation.save(out, *(boundary or (_trees.flatten(host), state.done)))
+    continuation.save_parts(out, source.continuation_parts(), source.continuation_done)
     _io.write_json(out / "metadata.json", meta)
     shutil.rmtree(out / CHECKPOINT_DIR, ignore_errors=True)
 

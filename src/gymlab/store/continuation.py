@@ -29,6 +29,11 @@ def save(out: Path, flat_carries: dict[str, np.ndarray], episodes_done: int) -> 
     _io.write_arrays(out / FILE, flat_carries, metadata={"episodes_done": str(episodes_done)})
 
 
+def save_parts(out: Path, parts: list, episodes_done: int) -> None:
+    """`save` of carries given as parts of consecutive runs (files.write_array_parts), one part in memory."""
+    _io.write_array_parts(out / FILE, parts, metadata={"episodes_done": str(episodes_done)})
+
+
 def check_extension(out: Path, saved: dict[str, Any], new: dict[str, Any], differ: list[str]) -> bool:
     """Whether `new` continues the experiment `saved` of folder `out` (only a larger `episodes`)."""
     if differ != ["episodes"]:

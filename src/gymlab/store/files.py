@@ -83,6 +83,59 @@ def write_arrays(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str, 
     write_atomic(path, lambda tmp: save_file(contiguous, str(tmp), metadata=metadata))
 
 
+# safetensors' dtype names (its file format: an 8-byte header length, a JSON header, then the data)
+_SAFETENSORS_DTYPES = {"float64": "F64", "float32": "F32", "float16": "F16", "int64": "I64", "int32": "I32",
+                       "int16": "I16", "int8": "I8", "uint64": "U64", "uint32": "U32", "uint16": "U16",
+                       "uint8": "U8", "bool": "BOOL"}
+
+
+def write_array_parts(path: Path, parts: list[tuple[dict[str, tuple[Any, tuple[int, ...]]], Callable[[], dict]]],
+                      metadata: dict[str, str] | None = None) -> None:
+    """Atomically write one safetensors file whose every array is the concatenation, along axis 0, of the
+    same-named arrays of `parts`, holding one part in memory at a time. A part is ({name: (dtype,
+    shape)}, load), load() giving its arrays; the file reads back as `write_arrays` of the concatenation."""
+    names = sorted(parts[0][0])
+    if any(sorted(specs) != names for specs, _ in parts):
+        raise ValueError("the parts hold different arrays")
+    header: dict[str, Any] = {}
+    starts: dict[str, list[int]] = {}
+    offset = 0
+    for name in names:
+        dtype = np.dtype(parts[0][0][name][0])
+        shapes = [tuple(specs[name][1]) for specs, _ in parts]
+        row = dtype.itemsize * int(np.prod(shapes[0][1:], dtype=np.int64))
+        starts[name], total = [], 0
+        for shape in shapes:
+            starts[name].append(offset + total * row)
+            total += shape[0]
+        size = total * row
+        header[name] = {"dtype": _SAFETENSORS_DTYPES[dtype.name], "shape": [total, *shapes[0][1:]],
+                        "data_offsets": [offset, offset + size]}
+        offset += size
+    if metadata:
+        header["__metadata__"] = metadata
+    encoded = json.dumps(header, separators=(",", ":")).encode()
+    encoded += b" " * (-len(encoded) % 8)  # the data starts 8-byte aligned, as safetensors writes it
+    base = 8 + len(encoded)
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as f:
+            f.write(len(encoded).to_bytes(8, "little") + encoded)
+            f.truncate(base + offset)
+            for i, (specs, load) in enumerate(parts):
+                arrays = load()
+                for name in names:
+                    f.seek(base + starts[name][i])
+                    f.write(np.ascontiguousarray(arrays[name], dtype=header_dtype(header[name])).tobytes())
+
+    write_atomic(path, write)
+
+
+def header_dtype(entry: dict[str, Any]) -> np.dtype:
+    """The numpy dtype of a safetensors header entry."""
+    return np.dtype(next(k for k, v in _SAFETENSORS_DTYPES.items() if v == entry["dtype"]))
+
+
 def read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
     """The arrays and string metadata of a safetensors file."""
     from safetensors import safe_open

@@ -77,21 +77,18 @@ def train_group(folder: Path, configs: list[ExperimentConfig], outs: list[Path],
 
 
 def _write_cells(configs: list[ExperimentConfig], outs: list[Path], folder: Path, group: ExperimentConfig,
-                 trainer: Any, carries: Any, state: Any, boundary: Any, wall: float, compile_s: float) -> None:
-    """The runner's final files of every cell (its slice of the group's runs), then the group is done."""
-    import jax
-
+                 trainer: Any, source: Any, state: Any, wall: float, compile_s: float) -> None:
+    """The runner's final files of every cell (its slice of the group's runs, from the RunSource `source`),
+    then the group is done."""
     runs = configs[0].runs
     records = records_mod.concat_chunks(state.chunks)
-    carries = jax.device_get(carries)  # sliced on the host: slicing device arrays would compile per slice
     for j, (cfg, cell_out) in enumerate(zip(configs, outs)):
         part = slice(j * runs, (j + 1) * runs)
         cell_out.mkdir(parents=True, exist_ok=True)
         _io.write_yaml(cell_out / "config.yaml", cfg.to_dict())
         cell_state = dataclasses.replace(state, chunks=[{k: v[part] for k, v in records.items()}])
-        cell_boundary = None if boundary is None else ({k: v[part] for k, v in boundary[0].items()}, boundary[1])
-        runner.finish_folder(cell_out, cfg, trainer, jax.tree.map(lambda x: x[part], carries), cell_state,
-                             cell_boundary, wall, compile_s)
+        runner.finish_folder(cell_out, cfg, trainer, source.sub(range(part.start, part.stop)), cell_state,
+                             wall, compile_s)
     _io.write_json(folder / "metadata.json", {"status": "complete", "cells": list(group.cells), "runs": group.runs,
                                               "episodes": group.episodes, "wall_time_s": round(wall, 3),
                                               "compile_time_s": round(compile_s, 3)})
