@@ -41,22 +41,24 @@ class _LocalSession:
 
 @contextlib.contextmanager
 def open_backend(name: str = "local", address: str | None = None, num_cpus_per_unit: int = 1,
-                 quiet: bool = False, **ray_options: Any) -> Iterator[Any]:
+                 quiet: bool = False, storage: str | None = None, **ray_options: Any) -> Iterator[Any]:
     """The backend `name` ("local" or "ray"), closed on exit (a Ray backend also on Ctrl-C or error).
 
     `address` (else RAY_ADDRESS) joins a running Ray cluster; without one a local Ray instance is started.
+    `storage` (a URI) makes Ray's work units checkpoint themselves there (backends/stored.py).
     """
     if name not in BACKENDS:
         raise ExperimentError(f"unknown backend {name!r}; known: {', '.join(BACKENDS)}")
     if name == "local":
-        if address is not None:
-            raise ExperimentError("--address needs --backend ray")
+        for flag, value in (("--address", address), ("--storage", storage)):
+            if value is not None:
+                raise ExperimentError(f"{flag} needs --backend ray")
         yield LocalBackend()
         return
     from gymlab.backends import ray_backend
 
     chosen = ray_backend.RayBackend(address=address, num_cpus_per_unit=num_cpus_per_unit, quiet=quiet,
-                                    **ray_options)
+                                    storage=storage, **ray_options)
     try:
         yield chosen
     finally:

@@ -79,6 +79,9 @@ class UnitWorker:
     def advance(self, exp_config: ExperimentConfig, carries: Any, n: int) -> tuple[Any, dict]:
         return self.program.advance(exp_config, carries, n)
 
+    def step(self, job: Any) -> dict[str, Any]:
+        return self.program.step(job)
+
 
 def _pin_to_free_cpus(cpus: int) -> list[int]:
     """Pin this process to `cpus` cores no other gymlab worker of this node holds; the cores, or [].
@@ -110,9 +113,15 @@ class RayBackend:
     name = "ray"
 
     def __init__(self, address: str | None = None, num_cpus_per_unit: int = 1, quiet: bool = False,
-                 num_cpus: int | None = None, max_retries: int = 3, object_store_mb: int = 512):
+                 num_cpus: int | None = None, max_retries: int = 3, object_store_mb: int = 512,
+                 storage: str | None = None):
         if num_cpus_per_unit < 1:
             raise ExperimentError(f"--num-cpus-per-unit must be at least 1, got {num_cpus_per_unit}")
+        self.storage = None
+        if storage is not None:
+            from gymlab.store.storage import Storage
+
+            self.storage = Storage(storage)  # a bad URI fails before Ray starts
         ray = self.ray = import_ray()
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
         address = address or os.environ.get("RAY_ADDRESS") or None
@@ -139,11 +148,44 @@ class RayBackend:
         self.actors: list[Any] = []
         self.pids: list[int] = []
 
-    def session(self, exp_config: ExperimentConfig, trainer: Any) -> _RaySession:
+    def session(self, exp_config: ExperimentConfig, trainer: Any) -> Any:
+        """The experiment's units: driver-held (`_RaySession`), or with `storage` units that advance on
+        their own and checkpoint themselves (stored.StoredSession)."""
         from gymlab.backends import units
 
         mode = getattr(trainer, "batch_mode", "map")
-        return _RaySession(self, exp_config, units.unit_runs(exp_config, mode, self.cpus, self.workers))
+        unit_runs = units.unit_runs(exp_config, mode, self.cpus, self.workers)
+        if self.storage is not None:
+            from gymlab.backends.stored import StoredSession
+
+            return StoredSession(self, exp_config, unit_runs, self.storage)
+        return _RaySession(self, exp_config, unit_runs)
+
+    def new_actor(self) -> Any:
+        """A worker of its own for one unit, started when the cluster has its CPUs free (not waited for)."""
+        worker = self.ray.remote(UnitWorker).options(
+            num_cpus=self.cpus, max_restarts=self.max_retries, max_task_retries=self.max_retries)
+        actor = worker.remote(self.cpus)
+        self.actors.append(actor)
+        return actor
+
+    def release(self, actor: Any) -> None:
+        """Stop `actor` (its unit is done), freeing its CPUs for the units still waiting."""
+        if any(a is actor for a in self.actors):
+            self.actors = [a for a in self.actors if a is not actor]
+            with contextlib.suppress(Exception):
+                self.ray.kill(actor, no_restart=True)
+
+    def get(self, ref: Any) -> Any:
+        """`ray.get(ref)`, a unit's failure as one ExperimentError line."""
+        ray = self.ray
+        try:
+            return ray.get(ref)
+        except ray.exceptions.RayActorError as e:
+            raise ExperimentError(f"a Ray worker died {self.max_retries + 1} times on one unit "
+                                  f"({first_line(e)})") from None
+        except ray.exceptions.RayTaskError as e:
+            raise ExperimentError(f"a work unit failed on Ray: {first_line(e.cause or e)}") from None
 
     def run_units(self, exp_config: ExperimentConfig, work: list[tuple[range, Any]], n: int,
                   keys: Any = None) -> list[Any]:
@@ -158,13 +200,7 @@ class RayBackend:
             actor = self.actors[i % len(self.actors)]
             refs.append(actor.init.remote(config_ref, keys[runs.start:runs.stop]) if carries is None
                         else actor.advance.remote(config_ref, carries, n))
-        try:
-            return ray.get(refs)
-        except ray.exceptions.RayActorError as e:
-            raise ExperimentError(f"a Ray worker died {self.max_retries + 1} times on one unit "
-                                  f"({first_line(e)})") from None
-        except ray.exceptions.RayTaskError as e:
-            raise ExperimentError(f"a work unit failed on Ray: {first_line(e.cause or e)}") from None
+        return self.get(refs)
 
     def _start_actors(self, wanted: int) -> None:
         """Grow the pool to `wanted` actors, each set up (JAX configured) before it is used."""

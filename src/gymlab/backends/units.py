@@ -17,7 +17,9 @@ docs/architecture.md (backends).
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -25,6 +27,10 @@ import numpy as np
 
 from gymlab.configs import algorithms
 from gymlab.configs.experiment import ExperimentConfig, compile_group, structure
+from gymlab.errors import ExperimentError
+from gymlab.store import records as records_mod
+from gymlab.store import trees
+from gymlab.store.storage import Storage
 
 
 def granule(batch_mode: str, devices: int) -> int:
@@ -90,11 +96,47 @@ def run_hp(exp_config: ExperimentConfig, trainer: Any) -> dict[str, np.ndarray]:
     return {k: np.full(exp_config.runs, v, np.float32) for k, v in one.items()}
 
 
+def with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
+    """`carries` with their numeric hyperparameters (`carries["hp"]`) replaced by the per-run `hp`."""
+    import jax
+
+    if set(hp) != set(carries.get("hp", {})):
+        raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's "
+                              f"{sorted(carries.get('hp', {}))}")
+    per_run = next(x for x in jax.tree.leaves(carries) if x.ndim == 1)  # placed as the other [runs] arrays
+    if not isinstance(per_run, jax.Array):  # a backend with host (numpy) carries keeps them on the host
+        return dict(carries, hp={k: np.asarray(v, np.float32) for k, v in hp.items()})
+    return dict(carries, hp={k: jax.device_put(np.asarray(v, np.float32), per_run.sharding) for k, v in hp.items()})
+
+
+@dataclasses.dataclass(frozen=True)
+class UnitJob:
+    """A work unit that checkpoints itself: runs `runs` of `exp_config` from `keys` (one per run) with the
+    traced values `hp` ({name: [runs]}), trained chunk by chunk, each chunk's carries and records written
+    atomically to `storage` as the file `name` (metadata: episodes_done; and, after a short last chunk,
+    the carries at the last chunk boundary as "boundary/..." with boundary_done)."""
+
+    exp_config: ExperimentConfig
+    runs: range
+    keys: np.ndarray
+    hp: dict[str, np.ndarray]
+    storage: Storage
+    name: str
+
+
+@dataclasses.dataclass
+class _UnitState:
+    carries: Any
+    records: list[dict[str, np.ndarray]]
+    done: int
+
+
 class UnitProgram:
     """Runs units in this process, keeping one compiled batch per compile group (a worker holds one)."""
 
     def __init__(self):
         self._batches: dict[Any, Any] = {}
+        self._units: dict[str, _UnitState] = {}  # the units this process holds, by file name
 
     def batch(self, exp_config: ExperimentConfig) -> Any:
         key = compile_group(exp_config)
@@ -113,3 +155,52 @@ class UnitProgram:
         import jax
 
         return jax.device_get(self.batch(exp_config).run_episodes(carries, n))
+
+    def step(self, job: UnitJob) -> dict[str, Any]:
+        """Advance the unit `job` by one chunk (the short last one at the end; nothing once it is
+        complete) and write its file; {"done": its episodes, "seconds"}. The unit's state stays in this
+        process between calls; a process that does not hold it (a restarted worker, another node) resumes
+        from the unit's file, so a retried call loses at most that chunk and gives the same bits."""
+        start = time.perf_counter()
+        state = self._units.get(job.name) or self._resume(job)
+        self._units[job.name] = state
+        chunk, episodes = job.exp_config.chunk_episodes, job.exp_config.episodes
+        if state.done < episodes:
+            n = min(chunk, episodes - state.done)
+            boundary = trees.flatten(self._host(state.carries)) if n < chunk else None
+            state.carries, recs = self.batch(job.exp_config).run_episodes(state.carries, n)
+            state.records.append({k: np.asarray(v) for k, v in self._host(recs).items()})
+            state.done += n
+            self._save(job, state, boundary)
+        if state.done >= episodes:
+            del self._units[job.name]  # its file holds it all
+        return {"done": state.done, "seconds": time.perf_counter() - start}
+
+    def _resume(self, job: UnitJob) -> _UnitState:
+        """The unit's state from its file in storage, or from its keys when it has none yet."""
+        carries = self.batch(job.exp_config).init(job.keys)
+        if job.hp:
+            carries = with_hp(carries, job.hp)
+        saved = job.storage.read(job.name)
+        if saved is None:
+            return _UnitState(carries, [], 0)
+        arrays, meta = saved
+        flat = {k.removeprefix("carry/"): v for k, v in arrays.items() if k.startswith("carry/")}
+        restored = trees.restore_like(self._host(carries), flat, f"unit file {job.storage.uri}/{job.name}")
+        recs = {k.removeprefix("records/"): v for k, v in arrays.items() if k.startswith("records/")}
+        return _UnitState(restored, [recs] if recs else [], int(meta["episodes_done"]))
+
+    def _save(self, job: UnitJob, state: _UnitState, boundary: dict[str, np.ndarray] | None) -> None:
+        arrays = {f"carry/{k}": v for k, v in trees.flatten(self._host(state.carries)).items()}
+        arrays.update({f"records/{k}": v for k, v in records_mod.concat_chunks(state.records).items()})
+        meta = {"episodes_done": str(state.done)}
+        if boundary is not None:
+            arrays.update({f"boundary/{k}": v for k, v in boundary.items()})
+            meta["boundary_done"] = str(state.done - (state.done % job.exp_config.chunk_episodes))
+        job.storage.write(job.name, arrays, meta)
+
+    @staticmethod
+    def _host(tree: Any) -> Any:
+        import jax
+
+        return jax.device_get(tree)

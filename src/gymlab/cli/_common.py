@@ -41,6 +41,12 @@ Backend = Annotated[str, typer.Option("--backend", metavar="local|ray",
 Address = Annotated[str | None, typer.Option("--address", metavar="HOST:PORT",
                                              help="Ray cluster to join (default: RAY_ADDRESS, else a local "
                                                   "Ray instance is started).", show_default=False)]
+StorageUri = Annotated[str | None, typer.Option(
+    "--storage", metavar="URI", show_default=False,
+    help="Ray: a directory every node reaches (or file://, s3://, gs:// URI) where each work unit checkpoints "
+         "itself; units then advance on their own and the driver holds no run's state. Without it the driver "
+         "holds and checkpoints every run's state, which stops scaling once gathering it each chunk takes "
+         "as long as training it (docs/how-to/ray.md).")]
 CpusPerUnit = Annotated[int, typer.Option("--num-cpus-per-unit", min=1, metavar="N",
                                           help="Ray: CPUs (= JAX host devices) per work unit.")]
 

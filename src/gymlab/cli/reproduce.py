@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command
+from gymlab.cli._common import Address, Backend, CpusPerUnit, Json, Quiet, StorageUri, emit_json, jax_command
 
 
 def reproduce(
@@ -22,6 +22,7 @@ def reproduce(
     backend: Backend = "local",
     address: Address = None,
     num_cpus_per_unit: CpusPerUnit = 1,
+    storage: StorageUri = None,
     tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write TensorBoard events, "
                                                      "DIR/<experiment folder>/run_NNN "
                                                      "(extra: gymlab[tensorboard]).")] = None,
@@ -44,7 +45,7 @@ def reproduce(
 
     # with --json stdout holds the JSON alone: the progress lines the reproduction prints go to stderr
     stdout = contextlib.redirect_stdout(sys.stderr) if json_out else contextlib.nullcontext()
-    with stdout, local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+    with stdout, local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet, storage=storage) as where:
         made = run_reproduction(out, runs=runs, ablation_runs=ablation_runs, seed=seed, episodes=episodes,
                                 ablations=ablation_runs > 0, quiet=quiet, tensorboard=tensorboard, backend=where,
                                 searches=searches, faithfulness=faithfulness, validations=validation or ())

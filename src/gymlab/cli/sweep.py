@@ -7,7 +7,17 @@ from typing import Annotated
 
 import typer
 
-from gymlab.cli._common import ALGORITHM_CHOICES, Address, Backend, CpusPerUnit, Json, Quiet, emit_json, jax_command
+from gymlab.cli._common import (
+    ALGORITHM_CHOICES,
+    Address,
+    Backend,
+    CpusPerUnit,
+    Json,
+    Quiet,
+    StorageUri,
+    emit_json,
+    jax_command,
+)
 
 Many = list[str] | None
 
@@ -60,6 +70,7 @@ def register(app: typer.Typer) -> None:
         backend: Backend = "local",
         address: Address = None,
         num_cpus_per_unit: CpusPerUnit = 1,
+        storage: StorageUri = None,
         quiet: Quiet = False,
         json_out: Json = False,
     ) -> None:
@@ -76,7 +87,7 @@ def register(app: typer.Typer) -> None:
             space=sweep_spec.parse_space(space or []), preset=preset, config_file=config,
             overrides=parse_set(set_ or []), runs=runs, episodes=episodes, seed=seed, spec_file=spec,
             confirm=confirm, yes=yes, halving=halving, rungs=rungs, rank_by=rank_by)
-        with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+        with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet, storage=storage) as where:
             made = sweep_mod.execute(resolved, out or Path("results") / f"sweep-{algo}-{env}",
                                      progress=not json_out, quiet=quiet, backend=where)
         if json_out:

@@ -14,6 +14,7 @@ from gymlab.cli._common import (
     CpusPerUnit,
     Json,
     Quiet,
+    StorageUri,
     emit_json,
     jax_command,
     print_table,
@@ -42,6 +43,7 @@ def train(
     backend: Backend = "local",
     address: Address = None,
     num_cpus_per_unit: CpusPerUnit = 1,
+    storage: StorageUri = None,
     tensorboard: Annotated[Path | None, typer.Option(metavar="DIR", help="Also write every run's scalars "
                                                      "as TensorBoard events to DIR "
                                                      "(extra: gymlab[tensorboard]).")] = None,
@@ -65,7 +67,7 @@ def train(
     before = runner.folder_status(out)
     if before == "complete" and _saved_episodes(out) != exp_config.episodes:
         before = "partial"  # a larger budget continues the complete folder
-    with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+    with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet, storage=storage) as where:
         runner.run_experiment(exp_config, out, progress=not json_out, quiet=quiet, tensorboard=tensorboard,
                               backend=where)
     _, metadata, summary = results.load_json_files(out)  # the records are not needed (nor pandas)

@@ -112,11 +112,16 @@ def _run_locked(exp_config: ExperimentConfig, out, progress, quiet, tb_out, back
     session_start, compile_start = time.perf_counter(), CompileClock.seconds()
     trainer = units.make_trainer(exp_config)
     session = (backend or local.LocalBackend()).session(exp_config, trainer)
+    if getattr(session, "stores_units", False):
+        _run_stored(exp_config, out, status, trainer, session, keys, finish, (progress and not quiet, tb_out),
+                    (session_start, compile_start))
+        say(f"done: {out}")
+        return out
     runs, episodes, chunk = exp_config.runs, exp_config.episodes, exp_config.chunk_episodes
     carries = session.init(algorithms.run_keys(exp_config.seed, runs) if keys is None else keys)
     hp = units.run_hp(exp_config, trainer)
     if hp:
-        carries = _with_hp(carries, hp)
+        carries = units.with_hp(carries, hp)
     if status == "continue":
         _start_continuation(out, exp_config)
     carries, state = _load_checkpoint(out, carries)
@@ -180,24 +185,52 @@ def _run_chunks(out: Path, session: Any, carries: Any, state: _Progress, budget:
     return carries, boundary
 
 
+def _run_stored(exp_config: ExperimentConfig, out: Path, status: str, trainer: Any, session: Any, keys: Any,
+                finish: Any, output: tuple[bool, tuple[Any, Any]], clocks: tuple[float, float]) -> None:
+    """`_run_locked` for a session whose units checkpoint themselves (backends/stored.py): the driver holds
+    no carries; the folder's own checkpoint, if it has one, seeds the units; TensorBoard is written at the end."""
+    show, (tb, tensorboard) = output
+    keys = np.asarray(algorithms.run_keys(exp_config.seed, exp_config.runs) if keys is None else keys)
+    if status == "continue":
+        _start_continuation(out, exp_config)
+    seed, state = _read_checkpoint(out)
+    state.sessions += 1
+    state.started_at = state.started_at or now()
+    _write_metadata(out, exp_config, "running", state, state.wall_time_s, state.compile_time_s)
+
+    def elapsed() -> tuple[float, float]:
+        return (state.wall_time_s + time.perf_counter() - clocks[0],
+                state.compile_time_s + CompileClock.seconds() - clocks[1])
+
+    title = f"{exp_config.algo} {exp_config.env}, {exp_config.runs} runs"
+    with progress_bar(show, title, exp_config.episodes, state.done) as advance:
+        def on_progress(done: int) -> None:
+            if done > state.done:
+                advance(done - state.done)
+                state.done = done
+                _write_metadata(out, exp_config, "running", state, *elapsed())
+
+        try:
+            source, records = session.train(out, keys, units.run_hp(exp_config, trainer), seed, on_progress)
+        except KeyboardInterrupt:
+            with _io.deferred_sigint():
+                _write_metadata(out, exp_config, "interrupted", state, *elapsed())
+            raise TrainingInterrupted(f"interrupted with every unit at episode {state.done} or later of "
+                                      f"{exp_config.episodes} (saved in storage); run the same command to resume"
+                                      ) from None
+    state.chunks, state.done = [records], exp_config.episodes
+    with _io.deferred_sigint():
+        finish(out, exp_config, trainer, source, state, *elapsed())
+    session.cleanup()
+    if tb is not None:
+        tb.export_tensorboard(out, tensorboard)
+
+
 def _tensorboard_module() -> Any:
     """experiments/tensorboard.py, imported only when TensorBoard output is asked for."""
     from gymlab.experiments import tensorboard
 
     return tensorboard
-
-
-def _with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
-    """`carries` with their numeric hyperparameters (`carries["hp"]`) replaced by the per-run `hp`."""
-    import jax
-
-    if set(hp) != set(carries.get("hp", {})):
-        raise ExperimentError(f"hyperparameters {sorted(hp)} do not match the trainer's "
-                              f"{sorted(carries.get('hp', {}))}")
-    per_run = next(x for x in jax.tree.leaves(carries) if x.ndim == 1)  # placed as the other [runs] arrays
-    if not isinstance(per_run, jax.Array):  # a backend with host (numpy) carries keeps them on the host
-        return dict(carries, hp={k: np.asarray(v, np.float32) for k, v in hp.items()})
-    return dict(carries, hp={k: jax.device_put(np.asarray(v, np.float32), per_run.sharding) for k, v in hp.items()})
 
 
 def prepare_folder(out: Path, new: dict[str, Any]) -> str:
@@ -269,13 +302,11 @@ def _save_checkpoint(out: Path, carries: Any, state: _Progress, wall: float, com
     _io.write_arrays(folder / CHECKPOINT_FILE, arrays, metadata=meta)
 
 
-def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
-    """The saved carries (placed like `template`) and progress, or `template` and a fresh start."""
-    import jax
-
+def _read_checkpoint(out: Path) -> tuple[tuple[dict, dict, int] | None, _Progress]:
+    """((flattened carries, records, episodes) of the folder's checkpoint, or None; its progress)."""
     path = out / CHECKPOINT_DIR / CHECKPOINT_FILE
     if not path.is_file():
-        return template, _Progress(chunks=[])
+        return None, _Progress(chunks=[])
     try:
         arrays, meta = _io.read_arrays(path)
         done = int(meta["episodes_done"])
@@ -287,13 +318,24 @@ def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
     except Exception as e:  # safetensors raises several types for a damaged file
         raise ExperimentError(f"cannot read the checkpoint {path} ({first_line(e)}); remove it to start over") from None
     carry_arrays = {k.removeprefix("carry/"): v for k, v in arrays.items() if k.startswith("carry/")}
-    restored = _trees.restore_like(template, carry_arrays, f"checkpoint {path}")
-    # placed like the template's device arrays; a backend with host (numpy) carries keeps them on the host
-    carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding) if isinstance(ref, jax.Array)
-                           else saved, restored, template)
     recs = {k.removeprefix("records/"): v for k, v in arrays.items() if k.startswith("records/")}
     if recs:
         state.chunks = [recs]
+    return (carry_arrays, recs, done), state
+
+
+def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
+    """The saved carries (placed like `template`) and progress, or `template` and a fresh start."""
+    import jax
+
+    saved, state = _read_checkpoint(out)
+    if saved is None:
+        return template, state
+    path = out / CHECKPOINT_DIR / CHECKPOINT_FILE
+    restored = _trees.restore_like(template, saved[0], f"checkpoint {path}")
+    # placed like the template's device arrays; a backend with host (numpy) carries keeps them on the host
+    carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding) if isinstance(ref, jax.Array)
+                           else saved, restored, template)
     return carries, state
 
 

@@ -204,6 +204,7 @@ def sweep(
     backend: str = "local",
     address: str | None = None,
     num_cpus_per_unit: int = 1,
+    storage: str | None = None,
     quiet: bool = False,
     **overrides: Any,
 ) -> Sweep:
@@ -236,6 +237,7 @@ def sweep(
         backend: where the compile groups train, "local" or "ray" (`--backend`).
         address: the Ray cluster to join (`--address HOST:PORT`; None: RAY_ADDRESS, else a local one).
         num_cpus_per_unit: Ray: CPUs (= JAX host devices) per work unit (`--num-cpus-per-unit N`).
+        storage: Ray: where work units checkpoint themselves (`--storage URI`; None: the driver holds them).
         quiet: no progress bars or status lines.
         **overrides: config values shared by every cell, as Python values (like `train`'s).
 
@@ -258,7 +260,8 @@ def sweep(
             runs=_plain(runs), episodes=_plain(episodes), seed=_plain(seed), confirm=confirm, yes=yes,
             halving=halving, rungs=rungs, rank_by=rank_by)
         folder = Path(out) if out is not None else _new_folder(f"sweep-{algo}", env)
-        with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet) as where:
+        with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet,
+                                storage=storage) as where:
             made = sweep_mod.execute(resolved, folder, progress=not quiet, quiet=quiet, backend=where)
     return Sweep(Path(made["out"]), made["ranking"], made["rows"], made["spec"])
 
