@@ -19,6 +19,7 @@ import pytest
 
 HERE = Path(__file__).parent
 SCENARIOS = HERE / "scenarios.py"
+STORAGE_SCENARIOS = HERE / "storage_scenarios.py"
 # The CLI through interrupted_cli.py, so GYMLAB_TEST_MODE=slow can slow its local chunks down.
 CLI = [sys.executable, str(HERE.parent / "experiments" / "interrupted_cli.py")]
 TWO_DEVICES = "--xla_force_host_platform_device_count=2"
@@ -37,6 +38,33 @@ SWEEPS = {
 # A successive-halving sweep (4 cells, ETA 2, rungs of 2, 4 and 8 episodes) for the Ray sweep scenario.
 HALVING = ("reinforce", {"lr_policy": ["1e-3", "2e-3", "4e-3", "8e-3"]},
            ["hidden=16", "runs=4", "episodes=8", "chunk_episodes=2"], {"halving": 2, "rungs": 3})
+
+
+# The sweep of the --storage tests: two compile groups (hidden sizes) of 2 cells x 2 runs, then confirm.
+STORED_SWEEP = ("dqn", {"hidden": ["16x16", "32"], "lr": ["1e-3", "3e-4"]},
+                ["batch_size=16", "memory_size=256", "runs=2", "episodes=8", "chunk_episodes=2"], {"confirm": 1})
+
+
+def stored_sweep_args() -> list[str]:
+    """`gymlab sweep` arguments of STORED_SWEEP (quiet)."""
+    algo, grid, sets, options = STORED_SWEEP
+    grids = [a for k, v in grid.items() for a in ("--grid", f"{k}={','.join(v)}")]
+    extra = [a for k, v in options.items() for a in (f"--{k}", str(v))]
+    return ["sweep", algo, "CartPole-v0", *grids, *[a for s in sets for a in ("--set", s)], *extra, "--quiet"]
+
+
+def unit_progress(storage: Path) -> dict[str, int]:
+    """{unit file: episodes it holds} of every unit file under `storage` (--storage's directory)."""
+    from safetensors import safe_open
+
+    found = {}
+    for path in Path(storage).rglob("runs-*.safetensors"):
+        try:
+            with safe_open(str(path), framework="numpy") as f:
+                found[str(path.relative_to(storage))] = int(f.metadata()["episodes_done"])
+        except Exception:  # being replaced, or removed once its folder is complete
+            continue
+    return found
 
 
 def sweep_args(name: str) -> list[str]:
@@ -78,9 +106,10 @@ def env(**extra: str) -> dict[str, str]:
     return {**os.environ, "XLA_FLAGS": TWO_DEVICES, "RAY_USAGE_STATS_ENABLED": "0", **extra}
 
 
-def scenario(name: str, *args, timeout: float = 400, **extra_env: str) -> dict:
-    """Run scenarios.py NAME ARGS in a namespace; its JSON report (the test fails on a non-zero exit)."""
-    proc = subprocess.run(netns_command([sys.executable, SCENARIOS, name, *args]), capture_output=True,
+def scenario(name: str, *args, timeout: float = 400, script: Path = SCENARIOS, **extra_env: str) -> dict:
+    """Run `script` (scenarios.py) NAME ARGS in a namespace; its JSON report (the test fails on a non-zero
+    exit)."""
+    proc = subprocess.run(netns_command([sys.executable, script, name, *args]), capture_output=True,
                           text=True, timeout=timeout, env=env(**extra_env))
     assert proc.returncode == 0, f"scenario {name} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-6000:]}"
     return json.loads(proc.stdout.strip().splitlines()[-1])

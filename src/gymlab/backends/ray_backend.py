@@ -17,6 +17,7 @@ import logging
 import os
 import socket
 import tempfile
+import threading
 import warnings
 from pathlib import Path
 from typing import Any
@@ -80,7 +81,9 @@ class UnitWorker:
         return self.program.advance(exp_config, carries, n)
 
     def step(self, job: Any) -> dict[str, Any]:
-        return self.program.step(job)
+        import ray
+
+        return {**self.program.step(job), "pid": os.getpid(), "node": ray.get_runtime_context().get_node_id()}
 
 
 def _pin_to_free_cpus(cpus: int) -> list[int]:
@@ -118,6 +121,7 @@ class RayBackend:
         if num_cpus_per_unit < 1:
             raise ExperimentError(f"--num-cpus-per-unit must be at least 1, got {num_cpus_per_unit}")
         self.storage = None
+        self.side_by_side = storage is not None  # units of several compile groups share the cluster
         if storage is not None:
             from gymlab.store.storage import Storage
 
@@ -147,6 +151,8 @@ class RayBackend:
         self.workers = total // num_cpus_per_unit
         self.actors: list[Any] = []
         self.pids: list[int] = []
+        self.unit_log: list[tuple[str, dict]] = []  # (unit file, what each call returned), --storage only
+        self._lock = threading.Lock()
 
     def session(self, exp_config: ExperimentConfig, trainer: Any) -> Any:
         """The experiment's units: driver-held (`_RaySession`), or with `storage` units that advance on
@@ -166,22 +172,32 @@ class RayBackend:
         worker = self.ray.remote(UnitWorker).options(
             num_cpus=self.cpus, max_restarts=self.max_retries, max_task_retries=self.max_retries)
         actor = worker.remote(self.cpus)
-        self.actors.append(actor)
+        with self._lock:  # sessions of compile groups side by side start and stop actors from their threads
+            self.actors.append(actor)
         return actor
 
     def release(self, actor: Any) -> None:
-        """Stop `actor` (its unit is done), freeing its CPUs for the units still waiting."""
-        if any(a is actor for a in self.actors):
+        """Stop `actor` (its unit is done), freeing its CPUs for the units still waiting. (Kept idle, it
+        could hold the CPUs that a unit restarted after a lost node, or another group's unit, waits for;
+        a new worker finds its program in the compile cache.)"""
+        with self._lock:
+            known = any(a is actor for a in self.actors)
             self.actors = [a for a in self.actors if a is not actor]
+        if known:
             with contextlib.suppress(Exception):
                 self.ray.kill(actor, no_restart=True)
 
-    def get(self, ref: Any) -> Any:
-        """`ray.get(ref)`, a unit's failure as one ExperimentError line."""
+    def get(self, ref: Any, lost_ok: bool = False) -> Any:
+        """`ray.get(ref)`, a unit's failure as one ExperimentError line (with `lost_ok`, a dead actor as
+        stored.ActorLost, for the caller to replace)."""
         ray = self.ray
         try:
             return ray.get(ref)
         except ray.exceptions.RayActorError as e:
+            if lost_ok:
+                from gymlab.backends.stored import ActorLost
+
+                raise ActorLost(first_line(e)) from None
             raise ExperimentError(f"a Ray worker died {self.max_retries + 1} times on one unit "
                                   f"({first_line(e)})") from None
         except ray.exceptions.RayTaskError as e:

@@ -34,6 +34,10 @@ from gymlab.store.storage import Storage
 PLAN_FILE = "storage.json"
 
 
+class ActorLost(Exception):
+    """A unit's actor is gone for good (RayBackend.get with lost_ok)."""
+
+
 class StoredSession:
     """One experiment's units, each in an actor of its own that checkpoints itself to `storage`."""
 
@@ -74,19 +78,29 @@ class StoredSession:
         return key, self.unit_runs
 
     def _run(self, jobs: list[units.UnitJob], on_progress: Any) -> None:
-        """Each unit's calls one after another in its own actor, all units at once."""
+        """Each unit's calls one after another in its own actor, all units at once. A unit whose actor Ray
+        gives up on (its node lost, or restarts used up) gets a new actor, wherever Ray places it, which
+        resumes from the unit's file; max_retries times per unit."""
         ray, episodes = self.pool.ray, self.exp_config.episodes
         actors = [self.pool.new_actor() for _ in jobs]
-        refs = {actors[u].step.remote(ray.put(job)): u for u, job in enumerate(jobs)}
-        job_refs = {}
-        done = [0] * len(jobs)
+        job_refs = [ray.put(job) for job in jobs]
+        refs = {actors[u].step.remote(job_refs[u]): u for u in range(len(jobs))}
+        done, lost = [0] * len(jobs), [0] * len(jobs)
         try:
             while refs:
                 ready, _ = ray.wait(list(refs), num_returns=1)
                 u = refs.pop(ready[0])
-                done[u] = self.pool.get(ready[0])["done"]
+                try:
+                    reply = self.pool.get(ready[0], lost_ok=lost[u] < self.pool.max_retries)
+                except ActorLost:
+                    lost[u] += 1
+                    self.pool.release(actors[u])
+                    actors[u] = self.pool.new_actor()
+                    refs[actors[u].step.remote(job_refs[u])] = u
+                    continue
+                self.pool.unit_log.append((jobs[u].name, reply))
+                done[u] = reply["done"]
                 if done[u] < episodes:
-                    job_refs.setdefault(u, ray.put(jobs[u]))
                     refs[actors[u].step.remote(job_refs[u])] = u
                 else:
                     self.pool.release(actors[u])

@@ -158,11 +158,16 @@ class UnitProgram:
 
     def step(self, job: UnitJob) -> dict[str, Any]:
         """Advance the unit `job` by one chunk (the short last one at the end; nothing once it is
-        complete) and write its file; {"done": its episodes, "seconds"}. The unit's state stays in this
+        complete) and write its file; {"done": its episodes, "seconds", "resumed_from": the episodes read from its file
+        when this process took the unit up, else None}. The unit's state stays in this
         process between calls; a process that does not hold it (a restarted worker, another node) resumes
         from the unit's file, so a retried call loses at most that chunk and gives the same bits."""
         start = time.perf_counter()
-        state = self._units.get(job.name) or self._resume(job)
+        state = self._units.get(job.name)
+        resumed_from = None
+        if state is None:
+            state = self._resume(job)
+            resumed_from = state.done if state.done else None
         self._units[job.name] = state
         chunk, episodes = job.exp_config.chunk_episodes, job.exp_config.episodes
         if state.done < episodes:
@@ -174,7 +179,7 @@ class UnitProgram:
             self._save(job, state, boundary)
         if state.done >= episodes:
             del self._units[job.name]  # its file holds it all
-        return {"done": state.done, "seconds": time.perf_counter() - start}
+        return {"done": state.done, "seconds": time.perf_counter() - start, "resumed_from": resumed_from}
 
     def _resume(self, job: UnitJob) -> _UnitState:
         """The unit's state from its file in storage, or from its keys when it has none yet."""

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import shutil
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -20,6 +21,7 @@ import numpy as np
 from gymlab.backends import units
 from gymlab.configs import algorithms
 from gymlab.configs.experiment import ExperimentConfig, structure
+from gymlab.errors import TrainingInterrupted
 from gymlab.experiments import runner
 from gymlab.experiments.progress import Say
 from gymlab.store import files as _io
@@ -37,7 +39,7 @@ def train_cells(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
     configs = [spec_mod.cell_config(base, c["values"], seed=seed) for c in cells]
     folders = [out / PHASE_DIRS[phase] / c["name"] for c in cells]
     groups = spec_mod.group_cells(configs)
-    done = 0
+    done, jobs = 0, []
     for g, members in enumerate(groups):
         # cells already complete (a folder copied in: reproduce's study cells) are not trained again, a
         # cell's bits not depending on its group mates; a group that began training resumes as it began
@@ -46,11 +48,47 @@ def train_cells(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[st
         if todo and group_dir.exists():
             todo = members
         if todo:
-            Say(quiet)(f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, "
-                       f"one program (compile group {g + 1} of {len(groups)}; {len(todo)} to train)")
-            train_group(group_dir, [configs[i] for i in todo], [folders[i] for i in todo], progress, quiet, where)
+            jobs.append((f"{phase}: cells {done + 1}-{done + len(members)} of {len(cells)}, one program "
+                         f"(compile group {g + 1} of {len(groups)}; {len(todo)} to train)",
+                         functools.partial(train_group, group_dir, [configs[i] for i in todo],
+                                           [folders[i] for i in todo], quiet=quiet, where=where)))
         done += len(members)
+    run_groups(jobs, progress, quiet, where)
     return folders
+
+
+def run_groups(jobs: list[tuple[str, Any]], progress: bool, quiet: bool, where: Any) -> None:
+    """Call every (title, train(progress=...)) of `jobs`: one after another, or, on a backend whose units
+    share the cluster as it has room (`where.side_by_side`: Ray with --storage), all at once, each in a
+    thread of its own (then without progress bars: one rich display at a time)."""
+    say = Say(quiet)
+    if len(jobs) < 2 or not getattr(where, "side_by_side", False):
+        for title, train in jobs:
+            say(title)
+            train(progress=progress)
+        return
+    failures: list[BaseException] = []
+
+    def train_one(title: str, train: Any) -> None:
+        try:
+            train(progress=False)
+        except BaseException as e:  # reported by the main thread
+            failures.append(e)
+
+    say(f"{len(jobs)} compile groups side by side:")
+    threads = [threading.Thread(target=train_one, args=job, daemon=True) for job in jobs]
+    for (title, _), thread in zip(jobs, threads):
+        say(f"  {title}")
+        thread.start()
+    try:
+        for thread in threads:
+            while thread.is_alive():
+                thread.join(0.2)
+    except KeyboardInterrupt:
+        raise TrainingInterrupted("interrupted; every unit is saved in storage: run the same command to resume"
+                                  ) from None
+    if failures:
+        raise failures[0]
 
 
 def group_config(configs: list[ExperimentConfig], outs: list[Path]) -> ExperimentConfig:
@@ -65,8 +103,8 @@ def group_config(configs: list[ExperimentConfig], outs: list[Path]) -> Experimen
                          cells=tuple(str(o.name) for o in outs), hp=hp)
 
 
-def train_group(folder: Path, configs: list[ExperimentConfig], outs: list[Path], progress: bool, quiet: bool,
-                 where: Any = None) -> None:
+def train_group(folder: Path, configs: list[ExperimentConfig], outs: list[Path], progress: bool = True,
+                quiet: bool = False, where: Any = None) -> None:
     """All runs of the cells `configs` (one compile group) as one runner experiment in `folder`, on the
     backend `where` (None: this process). Every cell uses the same run keys (common random numbers)."""
     first = configs[0]

@@ -16,6 +16,7 @@ rungs, while the cells of a rung are written) resumes with the same command and 
 
 from __future__ import annotations
 
+import functools
 import shutil
 from pathlib import Path
 from typing import Any
@@ -82,15 +83,17 @@ def _continue_rung(spec: dict[str, Any], out: Path, rung: int, cells: list[dict[
     base = spec_mod.spec_base(spec)
     configs = [spec_mod.cell_config(base, c["values"], seed=spec["seed"]) for c in cells]
     folders = [out / groups.PHASE_DIRS["search"] / c["name"] for c in cells]
+    jobs = []
     for g, members in enumerate(spec_mod.group_cells(configs)):
         group_dir = out / "groups" / f"search-r{rung}-g{g}"
         if all((_episodes(folders[i]) or 0) >= spec["episodes"] for i in members):  # this rung or later
             continue
         if not group_dir.exists():
             _seed_group(group_dir, [configs[i] for i in members], [folders[i] for i in members], before)
-        Say(quiet)(f"search: continuing {len(members)} cells (compile group {g + 1}) from episode {before}")
-        groups.train_group(group_dir, [configs[i] for i in members], [folders[i] for i in members],
-                            progress, quiet, where)
+        jobs.append((f"search: continuing {len(members)} cells (compile group {g + 1}) from episode {before}",
+                     functools.partial(groups.train_group, group_dir, [configs[i] for i in members],
+                                       [folders[i] for i in members], quiet=quiet, where=where)))
+    groups.run_groups(jobs, progress, quiet, where)
 
 
 def _episodes(folder: Path) -> int | None:
