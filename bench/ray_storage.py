@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+# bench/ holds ray.py: keep this folder off the path so `import ray` finds Ray, not that script.
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).resolve().parent]
 MARK = "GYMLAB_BENCH_IN_NETNS"
 PORT = 6391
 

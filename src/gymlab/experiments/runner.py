@@ -75,7 +75,8 @@ def run_experiment(
 
     Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder, one
     that another process is writing (one writer per folder: `_lock`), and a config whose estimated
-    memory (`memory.check_fits`) exceeds what the machine has available; a folder whose config differs
+    memory (`memory.check_fits`) exceeds what the machine has available (unless the backend's units hold
+    the carries: Ray with storage); a folder whose config differs
     from `exp_config` only by fewer `episodes` is continued to the new budget (store/continuation.py).
     Ctrl-C saves the finished chunks and raises TrainingInterrupted (whose message says how to resume).
     With `tensorboard` (a folder), every run's scalars are written there after every chunk
@@ -88,7 +89,8 @@ def run_experiment(
     store/run_source.RunSource of the final carries) writes the final files in place of `finish_folder`.
     """
     out = Path(out_dir)
-    memory.check_fits(exp_config)  # before the folder is touched
+    if getattr(backend, "storage", None) is None:  # units that checkpoint themselves: the driver holds no carry
+        memory.check_fits(exp_config)  # before the folder is touched
     if folder_status(out) == "foreign":
         raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
     tb = _tensorboard_module() if tensorboard is not None else None
