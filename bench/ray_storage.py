@@ -6,13 +6,14 @@ against the local backend on the same cores.
 Re-executes itself inside a private network namespace holding only loopback (`unshare -n`, as root),
 starts a Ray head there (`ray start --head --num-cpus 2`) and runs each DQN sweep (study preset, one
 compile group of SMALL or LARGE learning rates x RUNS runs) in a fresh driver process of its own, which
-reports its peak RSS (VmHWM), its CPU time and its wall time:
+reports its peak RSS (VmHWM), and the sweep's CPU and wall time (joining the cluster is not timed):
   * `storage`: --backend ray --storage DIR, 2 units of 1 CPU per compile group;
   * `held`: --backend ray without --storage (the driver holds and checkpoints every carry), for contrast;
   * `local`: the local backend with 2 host devices.
 Each timed sweep follows an untimed one of the same shape (the compile cache warm for both backends).
 Prints the LARGE/SMALL peak-RSS ratio of each Ray mode (goal for storage: <= 1.3), the driver's CPU
-seconds per chunk, and storage's wall time over local's for the LARGE sweep (goal: <= 1.15).
+seconds per chunk (over the whole sweep, and, with storage, while the units train), and storage's wall
+time over local's for the LARGE sweep (goal: <= 1.15).
 """
 
 from __future__ import annotations
@@ -46,14 +47,17 @@ def run_driver(args: argparse.Namespace) -> None:
     overrides = [("runs", str(args.runs)), ("episodes", str(args.episodes)), ("chunk_episodes", str(args.chunk))]
     where = {"local": ("local", None, None), "held": ("ray", f"127.0.0.1:{PORT}", None),
              "storage": ("ray", f"127.0.0.1:{PORT}", str(Path(args.out).with_suffix(".storage")))}[args.mode]
-    start, cpu = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
     with open_backend(where[0], where[1], quiet=True, storage=where[2]) as backend:
+        while where[1] and backend.ray.available_resources().get("CPU", 0) < 2:  # the last driver's workers
+            time.sleep(0.1)  # are still being stopped: joining and waiting are start-up, not the sweep
+        start, cpu = time.perf_counter(), resource.getrusage(resource.RUSAGE_SELF)
         run_sweep("dqn", "CartPole-v0", args.out, grid={"lr": lrs}, overrides=overrides, progress=False,
                   quiet=True, backend=backend, yes=True)
-    end = resource.getrusage(resource.RUSAGE_SELF)
+        wall, end = time.perf_counter() - start, resource.getrusage(resource.RUSAGE_SELF)
+        scheduling = getattr(backend, "scheduling_cpu_s", None)
     peak = next(int(line.split()[1]) for line in Path("/proc/self/status").read_text().splitlines()
                 if line.startswith("VmHWM:"))
-    print(json.dumps({"wall_s": time.perf_counter() - start, "peak_rss_mb": peak / 1024,
+    print(json.dumps({"wall_s": wall, "peak_rss_mb": peak / 1024, "scheduling_cpu_s": scheduling or 0.0,
                       "cpu_s": end.ru_utime + end.ru_stime - cpu.ru_utime - cpu.ru_stime}))
 
 
@@ -102,8 +106,10 @@ def main() -> None:
             "peak_rss_ratio_large_over_small": {m: round(found[f"{m}-{args.large}"]["peak_rss_mb"]
                                                          / found[f"{m}-{args.small}"]["peak_rss_mb"], 3)
                                                 for m in ("storage", "held")},
-            "driver_cpu_s_per_chunk": {k: round(r["cpu_s"] / chunks, 3) for k, r in found.items()
-                                       if not k.startswith("local")},
+            "driver_cpu_s_per_chunk_whole_sweep": {k: round(r["cpu_s"] / chunks, 3) for k, r in found.items()
+                                                   if not k.startswith("local")},
+            "driver_cpu_s_per_chunk_while_units_train": {k: round(r["scheduling_cpu_s"] / chunks, 4)
+                                                         for k, r in found.items() if k.startswith("storage")},
             "wall_ratio_storage_over_local": round(found[f"storage-{args.large}"]["wall_s"]
                                                    / found[f"local-{args.large}"]["wall_s"], 3),
         }

@@ -19,7 +19,7 @@ from gymlab import agents
 from gymlab.agents.core import fields
 from gymlab.cli import app
 from gymlab.configs import presets
-from gymlab.configs.experiment import EXPERIMENT_DEFAULTS, EXPERIMENT_MINIMA
+from gymlab.configs.experiment import EXPERIMENT_DEFAULTS, EXPERIMENT_HELP, EXPERIMENT_MINIMA
 
 # The modules whose public names docs/reference/python-api.md documents (mkdocstrings renders them).
 API_MODULES = ("gymlab.workflows.api", "gymlab.errors", "gymlab.envs.registry", "gymlab.store.results")
@@ -42,13 +42,6 @@ CLI_CONVENTIONS = """\
   their table or verdict. `gymlab --help` and `gymlab presets` start in about 0.2 s
   (`python bench/cli_startup.py`).
 """
-
-EXPERIMENT_HELP = {
-    "runs": "independent runs; run i starts from the key (seed, i)",
-    "episodes": "episodes per run (a preset may set its own budget)",
-    "seed": "experiment seed, 0 to 2**63 - 1",
-    "chunk_episodes": "episodes per compiled chunk: a checkpoint after each (resume loses at most one)",
-}
 
 
 def _cli_page() -> str:

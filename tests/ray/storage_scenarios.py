@@ -2,7 +2,8 @@
 
     python storage_scenarios.py same ROOT      local references; on Ray with --storage ROOT/storage (2
                                                workers of 2 CPUs): two experiments, a sweep of two compile
-                                               groups with confirm, a complete folder continued, and an
+                                               groups with confirm, a successive-halving sweep, a complete
+                                               folder continued, and an
                                                experiment with one worker SIGKILLed mid-unit
     python storage_scenarios.py cluster ROOT   a two-node cluster on this machine (`ray start --head`, then
                                                `ray start --address`, 2 CPUs each): a sweep whose second
@@ -27,7 +28,7 @@ from gymlab import _jax_setup
 
 _jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout: 2 devices, like the workers
 
-from ray_helpers import CLI, STORED_SWEEP, env, stored_sweep_args, unit_progress  # noqa: E402
+from ray_helpers import CLI, HALVING, STORED_SWEEP, env, stored_sweep_args, unit_progress  # noqa: E402
 
 from gymlab.backends.local import open_backend  # noqa: E402
 from gymlab.configs.experiment import parse_set, resolve_config  # noqa: E402
@@ -53,11 +54,18 @@ def sweep_of(out: Path, backend=None, **extra) -> dict:
                      backend=backend, **options, **extra)
 
 
+def halving_of(out: Path, backend=None) -> dict:
+    algo, grid, sets, halving = HALVING
+    return run_sweep(algo, "CartPole-v0", out, grid=grid, overrides=parse_set(sets), progress=False, quiet=True,
+                     backend=backend, **halving)
+
+
 def same(root: Path) -> dict:
     for algo, cfg in SAME.items():
         run_experiment(cfg, root / f"local-{algo}", progress=False, quiet=True)
     run_experiment(KILLED, root / "local-killed", progress=False, quiet=True)
     sweep_of(root / "local-sweep")
+    halving_of(root / "local-halving")
     shorter = SAME["dqn"].replace(episodes=3)
     run_experiment(shorter, root / "continued-dqn", progress=False, quiet=True)  # complete at 3, locally
     storage = root / "storage"
@@ -65,6 +73,7 @@ def same(root: Path) -> dict:
         for algo, cfg in SAME.items():
             run_experiment(cfg, root / f"ray-{algo}", progress=False, quiet=True, backend=backend)
         sweep_of(root / "ray-sweep", backend)
+        halving_of(root / "ray-halving", backend)
         backend.unit_log[:] = []
         run_experiment(SAME["dqn"], root / "continued-dqn", progress=False, quiet=True, backend=backend)
         continued = [r["resumed_from"] for _, r in backend.unit_log if r["resumed_from"] is not None]

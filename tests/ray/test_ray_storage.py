@@ -28,11 +28,10 @@ def cells(out):
 
 
 def assert_same_sweep(a, b) -> None:
-    """Two folders of STORED_SWEEP hold the same bits: every search and confirm cell, sweep.parquet,
-    ranking.json."""
+    """Two sweep folders hold the same bits: every search and confirm cell, sweep.parquet, ranking.json."""
     assert cells(a) == cells(b) and len(cells(a)) == 4
     for phase in ("cells", "confirm"):
-        for cell in sorted(p.name for p in (a / phase).iterdir()):
+        for cell in sorted(p.name for p in (a / phase).iterdir()) if (a / phase).exists() else []:
             assert_same_results(a / phase / cell, b / phase / cell)
     pd.testing.assert_frame_equal(pd.read_parquet(a / "sweep.parquet"), pd.read_parquet(b / "sweep.parquet"))
     assert (a / "ranking.json").read_text() == (b / "ranking.json").read_text()
@@ -61,6 +60,13 @@ def test_units_that_checkpoint_themselves_equal_the_local_backend(same_root, alg
 def test_a_sweep_of_two_compile_groups_side_by_side_equals_the_local_backend(same_root):
     root, _ = same_root
     assert_same_sweep(root / "local-sweep", root / "ray-sweep")
+
+
+def test_successive_halving_on_storage_equals_the_local_backend(same_root):
+    root, _ = same_root
+    assert_same_sweep(root / "local-halving", root / "ray-halving")
+    rows = pd.read_parquet(root / "ray-halving" / "sweep.parquet")
+    assert sorted(rows.query("phase == 'rungs'")["rung"].unique()) == [0, 1, 2]
 
 
 def test_a_complete_local_folder_continued_on_storage_starts_the_units_from_its_state(same_root):

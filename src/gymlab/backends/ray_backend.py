@@ -152,6 +152,7 @@ class RayBackend:
         self.actors: list[Any] = []
         self.pids: list[int] = []
         self.unit_log: list[tuple[str, dict]] = []  # (unit file, what each call returned), --storage only
+        self.scheduling_cpu_s = 0.0  # the driver's CPU time while --storage units train (bench/ray_storage.py)
         self._lock = threading.Lock()
 
     def session(self, exp_config: ExperimentConfig, trainer: Any) -> Any:

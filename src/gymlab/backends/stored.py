@@ -18,6 +18,7 @@ units' files one at a time into the folder's usual final files (store/run_source
 
 from __future__ import annotations
 
+import time
 import uuid
 from pathlib import Path
 from typing import Any
@@ -82,6 +83,7 @@ class StoredSession:
         gives up on (its node lost, or restarts used up) gets a new actor, wherever Ray places it, which
         resumes from the unit's file; max_retries times per unit."""
         ray, episodes = self.pool.ray, self.exp_config.episodes
+        cpu_start = time.process_time()
         actors = [self.pool.new_actor() for _ in jobs]
         job_refs = [ray.put(job) for job in jobs]
         refs = {actors[u].step.remote(job_refs[u]): u for u in range(len(jobs))}
@@ -108,6 +110,7 @@ class StoredSession:
         finally:
             for actor in actors:
                 self.pool.release(actor)
+            self.pool.scheduling_cpu_s += time.process_time() - cpu_start
 
     def _gather(self, jobs: list[units.UnitJob]) -> tuple[RunSource, dict[str, np.ndarray]]:
         """The final carries (read again unit by unit when the folder's files are written) and all records."""

@@ -37,6 +37,12 @@ from gymlab.store.files import load_yaml_config
 
 EXPERIMENT_DEFAULTS: dict[str, int] = {"runs": 20, "episodes": 1000, "seed": 0, "chunk_episodes": 50}
 EXPERIMENT_MINIMA: dict[str, int] = {"runs": 1, "episodes": 1, "seed": 0, "chunk_episodes": 1}
+EXPERIMENT_HELP: dict[str, str] = {  # the config reference page's words for each (docs/_scripts/gen_reference.py)
+    "runs": "independent runs; run i starts from the key (seed, i)",
+    "episodes": "episodes per run (a preset may set its own budget)",
+    "seed": "experiment seed, 0 to 2**63 - 1",
+    "chunk_episodes": "episodes per compiled chunk: a checkpoint after each (resume loses at most one)",
+}
 SEED_MAX = 2**63 - 1  # PRNG seeds are 64-bit integers
 INT32_MAX = 2**31 - 1  # counts, sizes and steps are int32 in the compiled program
 FLOAT32_MAX = 3.4028234663852886e38  # the largest finite float32: traced values are float32 in the carry

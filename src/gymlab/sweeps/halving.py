@@ -51,7 +51,7 @@ def search(spec: dict[str, Any], out: Path, higher: bool, progress: bool, quiet:
             _continue_rung(rung_spec, out, rung, alive, plan["episodes"][rung - 1], progress, quiet, where)
         rung_frames.append(rung_rows(spec, out, alive, rung, episodes))
         selection = sweep_score.rung_selection(pd.concat(rung_frames, ignore_index=True), spec["cells"],
-                                               higher, plan, spec.get("rank_by", "iqm"))
+                                               higher, plan, spec_mod.rank_by(spec))
         kept = set(selection[-1]["kept"])
         alive = [c for c in alive if c["name"] in kept]
     every = pd.concat(rung_frames, ignore_index=True)

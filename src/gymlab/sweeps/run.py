@@ -82,7 +82,7 @@ def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet:
         if _check_folder(out, spec) == "new":
             _io.write_yaml(out / SPEC_FILE, spec)
         adopted = adopt_cells(spec, out, adopt)
-        higher, by = stats.higher_is_better(get_spec(spec["env"])), spec.get("rank_by", "iqm")
+        higher, by = stats.higher_is_better(get_spec(spec["env"])), spec_mod.rank_by(spec)
         rung_rows = None
         if spec.get("halving"):
             rows, rung_rows = halving.search(spec, out, higher, progress, quiet, backend)

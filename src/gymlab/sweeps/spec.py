@@ -26,6 +26,7 @@ from gymlab.configs.experiment import ExperimentConfig, compile_group
 from gymlab.errors import ExperimentError
 
 MAX_CELLS = 64  # more cells than this need an explicit yes (--yes)
+RANK_BY_DEFAULT = "iqm"  # the IQM over runs of each run's last-100 mean (docs/explanation/sweeps.md)
 CONFIRM_SEED_OFFSET = 1_000_003  # confirm runs use seed + this: keys disjoint from the search's
 SPEC_KEYS = ("algo", "env", "preset", "config", "set", "grid", "random", "space", "runs", "episodes", "seed",
              "confirm", "chunk_episodes", "halving", "rungs", "rank_by")
@@ -146,7 +147,7 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
         raise ExperimentError(f"{len(combos)} cells is more than {MAX_CELLS}; pass --yes to run them all")
     if req.confirm < 0 or req.confirm > len(combos):
         raise ExperimentError(f"--confirm must be between 0 and the number of cells ({len(combos)}), got {req.confirm}")
-    if req.rank_by not in (None, "iqm", "mean"):
+    if req.rank_by not in (None, RANK_BY_DEFAULT, "mean"):
         raise ExperimentError(f"--rank-by takes iqm or mean, got {req.rank_by!r}")
     halving = halving_plan(req.halving, req.rungs, base.episodes, base.chunk_episodes, len(combos))
     if halving and req.confirm > halving["survivors"][-1]:
@@ -160,6 +161,12 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
             "mode": mode, "keys": keys, "cells": cells, "base": base.to_dict()["agent"], "confirm": req.confirm,
             **({"ties": ties} if ties else {}), **({"halving": halving} if halving else {}),
             **({"rank_by": "mean"} if req.rank_by == "mean" else {})}
+
+
+def rank_by(spec: dict[str, Any]) -> str:
+    """What ranks a resolved spec's cells: "mean" when asked for (`--rank-by mean`), else "iqm" (a spec
+    holds the key only when it is not the default, so older sweep.yaml files read the same)."""
+    return spec.get("rank_by", RANK_BY_DEFAULT)
 
 
 def halving_plan(eta: int, rungs: int | None, episodes: int, chunk: int, cells: int) -> dict[str, Any] | None:
