@@ -21,6 +21,8 @@ CASES = {  # floor.py, reinforce_steps.py and small_experiment.py run through li
                  "--eta", "2", "--rungs", "2", "--confirm", "2"], ["ratio halving / full: whole command", "winner: "]),
     "ppo_speed": (["ppo_speed.py", "--quick", "--profile"], ["fixed iterations:", "run_episodes(", "gymlab/torch: ",
                                                             "rollout "]),
+    "ray_storage": (["ray_storage.py", "--small", "1", "--large", "2", "--runs", "1", "--episodes", "2", "--chunk",
+                     "1"], ["peak_rss_ratio_large_over_small", "wall_ratio_storage_over_local"]),
     "reinforce_prefix": (["reinforce_prefix.py", "--trials", "1", "--longest", "30", "--envs", "CartPole-v0"],
                          ["CartPole-v0: K=40: same bits"]),
 }
@@ -30,6 +32,10 @@ CASES = {  # floor.py, reinforce_steps.py and small_experiment.py run through li
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_bench_script_runs(name):
     args, expected = CASES[name]
+    if name == "ray_storage":  # Ray runs only inside a loopback-only network namespace
+        pytest.importorskip("ray")
+        if subprocess.run(["unshare", "-n", "true"], capture_output=True).returncode != 0:
+            pytest.skip("needs a private network namespace (unshare -n, as root)")
     proc = subprocess.run([sys.executable, str(BENCH / args[0]), *args[1:]], capture_output=True, text=True,
                           timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
