@@ -71,6 +71,22 @@ def test_a_damaged_unit_file_or_a_bad_uri_is_one_line(tmp_path):
         Storage("nosuch://x")
 
 
+def test_a_relative_storage_path_names_the_same_folder_from_anywhere(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert Storage("units").uri == str(tmp_path / "units")
+
+
+@pytest.mark.parametrize("text", ['{"uri": "x"}', '{"uri": "x", "key": "k", "units": [[0]]}', "[1, 2]", "{not json"])
+def test_a_damaged_storage_plan_is_one_line(tmp_path, text):
+    from gymlab.backends.stored import read_plan
+
+    (tmp_path / "storage.json").write_text(text)
+    with pytest.raises(ExperimentError) as info:
+        read_plan(tmp_path / "storage.json")
+    assert "storage.json" in str(info.value) and "\n" not in str(info.value)
+    assert read_plan(tmp_path / "none.json") is None
+
+
 def test_a_run_source_in_parts_gives_what_the_same_carries_held_give():
     end, boundary = arrays(6), arrays(6)
     held = RunSource.held(end, (boundary, 4), done=6)

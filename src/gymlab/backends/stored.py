@@ -62,10 +62,9 @@ class StoredSession:
     def _plan(self, out: Path, seed: Any) -> tuple[str, list[range]]:
         """This folder's key in storage and its units, from the plan file, or made (and the units seeded)."""
         path = out / "checkpoint" / PLAN_FILE
-        if path.is_file():
-            plan = _io.read_json_object(path, "storage plan")
-            if plan.get("uri") == self.storage.uri:
-                return plan["key"], [range(a, b) for a, b in plan["units"]]
+        plan = read_plan(path)
+        if plan is not None and plan[0] == self.storage.uri:
+            return plan[1], plan[2]
         key = uuid.uuid4().hex
         if seed is not None:
             flat, recs, done = seed
@@ -137,6 +136,20 @@ class StoredSession:
     def cleanup(self) -> None:
         """Remove the trained folder's unit files from storage (once its final files are written)."""
         self.storage.remove_dir(self.key)
+
+
+def read_plan(path: Path) -> tuple[str, str, list[range]] | None:
+    """(URI, key, units) of a folder's storage plan, None when it has none; a one-line ExperimentError
+    when it is damaged."""
+    if not path.is_file():
+        return None
+    plan = _io.read_json_object(path, "storage plan")
+    try:
+        units_ = [range(int(a), int(b)) for a, b in plan["units"]]
+        return str(plan["uri"]), str(plan["key"]), units_
+    except (KeyError, TypeError, ValueError):
+        raise ExperimentError(f"{path} is not a storage plan (uri, key, units); remove it to start the "
+                              "units over") from None
 
 
 def _split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:

@@ -23,13 +23,14 @@ class Storage:
     """Named safetensors files under the root of `uri`; picklable (reopened from its URI where unpickled)."""
 
     def __init__(self, uri: str):
-        self.uri = str(uri)
+        uri = str(uri)
+        self.uri = uri if "://" in uri else _absolute(uri)  # the same folder from any working directory
         self._open()
 
     def _open(self) -> None:
         from pyarrow import fs as pafs
 
-        target = self.uri if "://" in self.uri else f"file://{_absolute(self.uri)}"
+        target = self.uri if "://" in self.uri else f"file://{self.uri}"
         try:
             self.fs, self.root = pafs.FileSystem.from_uri(target)
         except Exception as e:  # pyarrow raises ArrowInvalid, ArrowNotImplementedError, OSError, ...
