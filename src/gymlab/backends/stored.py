@@ -29,6 +29,7 @@ from gymlab.backends import units
 from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError
 from gymlab.store import files as _io
+from gymlab.store import trees
 from gymlab.store.run_source import Part, RunSource
 from gymlab.store.storage import Storage
 
@@ -55,7 +56,7 @@ class StoredSession:
         key, unit_runs = self._plan(out, seed)
         self.key = key
         jobs = [units.UnitJob(self.exp_config, r, keys[r.start:r.stop], {k: v[r.start:r.stop] for k, v in hp.items()},
-                              self.storage, f"{key}/runs-{r.start}-{r.stop}.safetensors") for r in unit_runs]
+                              self.storage, _unit_file(key, r)) for r in unit_runs]
         self._run(jobs, on_progress)
         return self._gather(jobs)
 
@@ -71,7 +72,7 @@ class StoredSession:
             for r in self.unit_runs:
                 arrays = {f"carry/{k}": v[r.start:r.stop] for k, v in flat.items()}
                 arrays.update({f"records/{k}": v[r.start:r.stop] for k, v in recs.items()})
-                self.storage.write(f"{key}/runs-{r.start}-{r.stop}.safetensors", arrays, {"episodes_done": str(done)})
+                self.storage.write(_unit_file(key, r), arrays, {"episodes_done": str(done)})
         path.parent.mkdir(exist_ok=True)
         _io.write_json(path, {"uri": self.storage.uri, "key": key,
                               "units": [[r.start, r.stop] for r in self.unit_runs]})
@@ -117,8 +118,8 @@ class StoredSession:
         boundary_done = None
         for job in jobs:
             arrays, meta = self._read(job)
-            records.append({k.removeprefix("records/"): v for k, v in arrays.items() if k.startswith("records/")})
-            specs = {k.removeprefix("carry/"): (v.dtype, v.shape) for k, v in arrays.items() if k.startswith("carry/")}
+            records.append(trees.prefixed(arrays, "records/"))
+            specs = {k: (v.dtype, v.shape) for k, v in trees.prefixed(arrays, "carry/").items()}
             boundary_done = int(meta.get("boundary_done", meta["episodes_done"]))
             parts.append(Part(job.runs, specs, lambda job=job: _split(self._read(job)[0])))
             del arrays
@@ -152,9 +153,12 @@ def read_plan(path: Path) -> tuple[str, str, list[range]] | None:
                               "units over") from None
 
 
+def _unit_file(key: str, runs: range) -> str:
+    """The storage name of the unit of runs `runs` of the folder whose key is `key`."""
+    return f"{key}/runs-{runs.start}-{runs.stop}.safetensors"
+
+
 def _split(arrays: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray] | None]:
     """(carries, boundary carries or None) of a unit file's arrays."""
-    end = {k.removeprefix("carry/"): v for k, v in arrays.items() if k.startswith("carry/")}
-    boundary = {k.removeprefix("boundary/"): v for k, v in arrays.items() if k.startswith("boundary/")}
-    return end, boundary or None
+    return trees.prefixed(arrays, "carry/"), trees.prefixed(arrays, "boundary/") or None
 

@@ -190,9 +190,9 @@ class UnitProgram:
         if saved is None:
             return _UnitState(carries, [], 0)
         arrays, meta = saved
-        flat = {k.removeprefix("carry/"): v for k, v in arrays.items() if k.startswith("carry/")}
+        flat = trees.prefixed(arrays, "carry/")
         restored = trees.restore_like(self._host(carries), flat, f"unit file {job.storage.uri}/{job.name}")
-        recs = {k.removeprefix("records/"): v for k, v in arrays.items() if k.startswith("records/")}
+        recs = trees.prefixed(arrays, "records/")
         return _UnitState(restored, [recs] if recs else [], int(meta["episodes_done"]))
 
     def _save(self, job: UnitJob, state: _UnitState, boundary: dict[str, np.ndarray] | None) -> None:

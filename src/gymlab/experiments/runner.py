@@ -129,20 +129,12 @@ def _run_locked(exp_config: ExperimentConfig, out, progress, quiet, tb_out, back
     carries, state = _load_checkpoint(out, carries)
     if state.done:  # a folder seeded by a sweep's halving (sweeps/halving.py) has had no session yet
         say(f"{'resuming' if state.sessions else 'continuing'} {out} at episode {state.done} of {episodes}")
-    state.sessions += 1
-    state.started_at = state.started_at or now()
-    _write_metadata(out, exp_config, "running", state, state.wall_time_s, state.compile_time_s)
-
-    def elapsed() -> tuple[float, float]:
-        return (state.wall_time_s + time.perf_counter() - session_start,
-                state.compile_time_s + CompileClock.seconds() - compile_start)
-
+    elapsed = _begin_session(out, exp_config, state, (session_start, compile_start))
     log = tb.TensorBoardLog(tensorboard, exp_config.to_dict()) if tb is not None else None
     try:
         if log is not None and state.chunks:  # what an earlier session may not have written yet
             log.write(records_mod.concat_chunks(state.chunks), 0)
-        title = f"{exp_config.algo} {exp_config.env}, {runs} runs"
-        with progress_bar(progress and not quiet, title, episodes, state.done) as advance:
+        with progress_bar(progress and not quiet, _title(exp_config), episodes, state.done) as advance:
             try:
                 carries, boundary = _run_chunks(out, session, carries, state, (episodes, chunk), log, elapsed, advance)
             except KeyboardInterrupt:
@@ -196,16 +188,8 @@ def _run_stored(exp_config: ExperimentConfig, out: Path, status: str, trainer: A
     if status == "continue":
         _start_continuation(out, exp_config)
     seed, state = _read_checkpoint(out)
-    state.sessions += 1
-    state.started_at = state.started_at or now()
-    _write_metadata(out, exp_config, "running", state, state.wall_time_s, state.compile_time_s)
-
-    def elapsed() -> tuple[float, float]:
-        return (state.wall_time_s + time.perf_counter() - clocks[0],
-                state.compile_time_s + CompileClock.seconds() - clocks[1])
-
-    title = f"{exp_config.algo} {exp_config.env}, {exp_config.runs} runs"
-    with progress_bar(show, title, exp_config.episodes, state.done) as advance:
+    elapsed = _begin_session(out, exp_config, state, clocks)
+    with progress_bar(show, _title(exp_config), exp_config.episodes, state.done) as advance:
         def on_progress(done: int) -> None:
             if done > state.done:
                 advance(done - state.done)
@@ -226,6 +210,24 @@ def _run_stored(exp_config: ExperimentConfig, out: Path, status: str, trainer: A
     session.cleanup()
     if tb is not None:
         tb.export_tensorboard(out, tensorboard)
+
+
+def _begin_session(out: Path, exp_config: ExperimentConfig, state: _Progress, clocks: tuple[float, float]) -> Any:
+    """Count this session in `state` and mark the folder running; elapsed() -> (wall, compile seconds) of
+    all sessions so far, this one measured from `clocks` (its perf_counter and CompileClock at start)."""
+    state.sessions += 1
+    state.started_at = state.started_at or now()
+    _write_metadata(out, exp_config, "running", state, state.wall_time_s, state.compile_time_s)
+
+    def elapsed() -> tuple[float, float]:
+        return (state.wall_time_s + time.perf_counter() - clocks[0],
+                state.compile_time_s + CompileClock.seconds() - clocks[1])
+
+    return elapsed
+
+
+def _title(exp_config: ExperimentConfig) -> str:
+    return f"{exp_config.algo} {exp_config.env}, {exp_config.runs} runs"
 
 
 def _tensorboard_module() -> Any:
@@ -319,8 +321,7 @@ def _read_checkpoint(out: Path) -> tuple[tuple[dict, dict, int] | None, _Progres
         )
     except Exception as e:  # safetensors raises several types for a damaged file
         raise ExperimentError(f"cannot read the checkpoint {path} ({first_line(e)}); remove it to start over") from None
-    carry_arrays = {k.removeprefix("carry/"): v for k, v in arrays.items() if k.startswith("carry/")}
-    recs = {k.removeprefix("records/"): v for k, v in arrays.items() if k.startswith("records/")}
+    carry_arrays, recs = _trees.prefixed(arrays, "carry/"), _trees.prefixed(arrays, "records/")
     if recs:
         state.chunks = [recs]
     return (carry_arrays, recs, done), state
@@ -357,7 +358,7 @@ def finish_folder(out: Path, exp_config: ExperimentConfig, trainer: Any, source:
     records_mod.write_parquet(out / "records.parquet", recs)
     meta = experiment_metadata(exp_config.to_dict(), "complete", state, wall, compile_s)
     summary.write_summary(out, exp_config.to_dict(), recs, meta["wall_time_s"])
-    continuation.save_parts(out, source.continuation_parts(), source.continuation_done)
+    continuation.save(out, source.continuation_parts(), source.continuation_done)
     _io.write_json(out / "metadata.json", meta)
     shutil.rmtree(out / CHECKPOINT_DIR, ignore_errors=True)
 

@@ -24,13 +24,9 @@ from gymlab.store import files as _io
 FILE = "continuation.safetensors"
 
 
-def save(out: Path, flat_carries: dict[str, np.ndarray], episodes_done: int) -> None:
-    """Write the carries (flattened "a/b" names, leading [runs] axis) at episode `episodes_done`."""
-    _io.write_arrays(out / FILE, flat_carries, metadata={"episodes_done": str(episodes_done)})
-
-
-def save_parts(out: Path, parts: list, episodes_done: int) -> None:
-    """`save` of carries given as parts of consecutive runs (files.write_array_parts), one part in memory."""
+def save(out: Path, parts: list, episodes_done: int) -> None:
+    """Write the carries at episode `episodes_done` (flattened "a/b" names, leading [runs] axis), given as
+    parts of consecutive runs (files.write_array_parts: one part in memory at a time)."""
     _io.write_array_parts(out / FILE, parts, metadata={"episodes_done": str(episodes_done)})
 
 

@@ -25,6 +25,11 @@ def flatten(tree: Any) -> dict[str, np.ndarray]:
     return {"/".join(_key_name(k) for k in path): np.asarray(leaf) for path, leaf in leaves}
 
 
+def prefixed(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray]:
+    """The arrays of a file whose names start with `prefix` ("carry/", "records/", ...), named without it."""
+    return {k.removeprefix(prefix): v for k, v in arrays.items() if k.startswith(prefix)}
+
+
 def restore_like(template: Any, flat: dict[str, np.ndarray], what: str) -> Any:
     """`template`'s structure (arrays or ShapeDtypeStructs) filled with the arrays of `flat`; names,
     shapes and dtypes must match."""
