@@ -49,6 +49,26 @@ def test_reinforce_losses_and_gradients_on_a_tiny_episode():
     np.testing.assert_allclose(jax.grad(value_loss)(1.0), -3.0)
 
 
+def test_reinforce_entropy_bonus_by_hand_and_padding_ignored():
+    # pi = softmax(theta); H = -sum_a pi_a ln pi_a. At theta = (0, 0), H = ln 2 and dH/dtheta = 0 (a maximum);
+    # at theta = (ln 3, 0), pi = (3/4, 1/4) and dH/dtheta_0 = -pi_0 pi_1 ln(pi_0 / pi_1) = -(3/16) ln 3.
+    mask = jnp.array([True, True, False])
+
+    def policy_loss(theta, coef):
+        log_pi = jnp.tile(jax.nn.log_softmax(theta), (3, 1))
+        entropy = -jnp.sum(jnp.exp(log_pi) * log_pi, axis=1)
+        zeros = jnp.zeros(3)
+        return rf_losses.reinforce_losses(log_pi[:, 0], zeros, zeros, mask, 1.0, True, entropy, coef)[0]
+
+    # delta = 0, so the loss is -coef * (two valid steps) * H; the padding step adds nothing
+    np.testing.assert_allclose(policy_loss(jnp.zeros(2), 0.1), -0.2 * np.log(2), rtol=1e-6)
+    np.testing.assert_allclose(jax.grad(policy_loss)(jnp.zeros(2), 0.1), [0.0, 0.0], atol=1e-7)
+    theta = jnp.array([np.log(3.0), 0.0])
+    expected = -0.1 * 2 * -(3 / 16) * np.log(3)
+    np.testing.assert_allclose(jax.grad(policy_loss)(theta, 0.1), [expected, -expected], rtol=1e-5)
+    assert policy_loss(theta, 0.0) == 0.0
+
+
 def test_reinforce_padding_steps_do_not_change_losses():
     log_prob = jnp.array([-0.1, -0.7, -2.0, -5.0])
     value = jnp.array([0.5, 0.2, 0.1, 40.0])

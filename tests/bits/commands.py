@@ -58,10 +58,19 @@ def run_all(src: Path, out: Path, *, continue_too: bool = True) -> None:
         run(src, CONTINUE[1], out / CONTINUE[0])
 
 
+# Traced hyperparameters added since 0.2.1, with the one value 0.2.1 trained with: a carry written now holds
+# them (and must hold that value); they are left out of the digest, as 0.2.1's carries have none.
+ADDED_HP = {"hp/entropy_coef": 0.0}
+
+
 def _tensors(path: Path) -> dict[str, str]:
     from safetensors.numpy import load_file
 
-    return {k: hashlib.sha256(v.tobytes()).hexdigest()[:16] + str(v.dtype) for k, v in sorted(load_file(path).items())}
+    arrays = load_file(path)
+    for name, value in ADDED_HP.items():
+        if name in arrays:
+            assert (arrays.pop(name) == value).all(), f"{path}: {name} is not {value}"
+    return {k: hashlib.sha256(v.tobytes()).hexdigest()[:16] + str(v.dtype) for k, v in sorted(arrays.items())}
 
 
 def _records(path: Path) -> dict[str, str]:

@@ -4,6 +4,7 @@ bit for bit; the chunk sequence is the fresh run's; any other difference is stil
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 from exp_helpers import assert_same_results, snapshot
@@ -107,3 +108,24 @@ def test_the_same_command_with_more_episodes_continues(cli, fake, tmp_path):
     assert_same_results(tmp_path / "fresh", tmp_path / "exp")
     code, _, err = cli([*args, "--episodes", "5", "--out", tmp_path / "exp"])
     assert code == 2 and err.startswith("error: ") and "not fewer" in err and err.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_a_folder_written_before_a_traced_field_existed_continues_with_its_default(tmp_path):
+    """A REINFORCE folder from before `entropy_coef` (its continuation has no hp/entropy_coef) continues as
+    one written now; a continuation lacking any other array is refused in one line."""
+    from gymlab.store import files
+
+    fresh = run(config("reinforce", episodes=8, chunk=2, runs=2), tmp_path / "fresh")
+    out = run(config("reinforce", episodes=5, chunk=2, runs=2), tmp_path / "old")
+    file = out / "continuation.safetensors"
+    arrays, meta = files.read_arrays(file)
+    assert (arrays.pop("hp/entropy_coef") == 0).all()
+    files.write_arrays(file, arrays, metadata=meta)
+    damaged = shutil.copytree(out, tmp_path / "damaged")
+    files.write_arrays(damaged / file.name, {k: v for k, v in arrays.items() if k != "hp/gamma"}, metadata=meta)
+    run(config("reinforce", episodes=8, chunk=2, runs=2), out)
+    assert_same_results(fresh, out)
+    with pytest.raises(GymlabError, match="hp/gamma") as info:
+        run(config("reinforce", episodes=8, chunk=2, runs=2), damaged)
+    assert "\n" not in str(info.value)

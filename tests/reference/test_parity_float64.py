@@ -62,6 +62,25 @@ def test_reinforce_update_matches_on_full_length_episodes(env_id, reward, optimi
     assert diff["policy"] <= TOL and diff["value"] <= TOL, diff
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id,reward", [("CartPole-v0", 1.0), ("Acrobot-v1", -1.0)])
+@pytest.mark.parametrize("scale", [1.0, 1.01])
+def test_reinforce_entropy_bonus_matches_and_a_1_percent_other_weight_is_seen(env_id, reward, scale, monkeypatch):
+    """gamma 0.99 with an entropy bonus of 0.05 on full-length episodes; with gymlab's weight 1 % off, the
+    parameters part by far more than TOL (so the case sees the bonus)."""
+    config = dataclasses.replace(get_preset("reinforce", env_id), gamma=0.99, entropy_coef=0.05)
+    if scale != 1.0:
+        monkeypatch.setattr(parity, "hp_as", lambda trainer, c, dtype: {
+            k: np.asarray(getattr(c, k) * (scale if k == "entropy_coef" else 1.0), dtype) for k in trainer.hp_values()})
+    max_steps = reinforce.ReinforceTrainer(config, env_id).max_steps
+    diff = parity.reinforce_parity(config, env_id, reward, max_length=max_steps, dtype=np.float64)
+    if scale == 1.0:
+        assert diff["loss_rel"] <= 1e-10, diff
+        assert diff["policy"] <= TOL and diff["value"] <= TOL, diff
+    else:
+        assert diff["policy"] > 1e3 * TOL, diff
+
+
 def optax_amsgrad_optimizer(name, lr, *, amsgrad=False, weight_decay=0.0, clip="none", clip_max=0.0, **_):
     """gymlab 0.1.0's optimizer: optax's AMSGrad (max of the bias-corrected second moment), decay after it."""
     steps = [optax.clip(clip_max)] if clip == "value" else []

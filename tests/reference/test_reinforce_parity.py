@@ -1,6 +1,6 @@
 """gymlab's REINFORCE update against the PyTorch reference's: the same initial weights and the same 200
 episodes give the same policy and value parameters (within 1e-5), for both envs' widths, Adam and SGD,
-and the gamma^t factor on and off (the cases and the comparison: gymlab.faithfulness.parity)."""
+the gamma^t factor on and off, and an entropy bonus (the cases and the comparison: gymlab.faithfulness.parity)."""
 
 from __future__ import annotations
 
@@ -23,10 +23,11 @@ def test_update_matches_the_reference(case):
 
 
 def test_every_option_is_a_case():
-    """Adam (the study preset) and SGD on both envs, and the gamma^t factor on and off."""
+    """Adam (the study preset) and SGD on both envs, the gamma^t factor on and off, an entropy bonus."""
     seen = {(c.env_id, c.config.optimizer) for c in CASES}
     assert seen == {(e, o) for e in ("CartPole-v0", "Acrobot-v1") for o in ("adam", "sgd")}
     assert {c.config.discount_policy_gradient for c in CASES if c.config.gamma < 1} == {True, False}
+    assert any(c.config.entropy_coef > 0 for c in CASES)
 
 
 def test_discounted_returns_match_gymlab():

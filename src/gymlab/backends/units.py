@@ -96,6 +96,13 @@ def run_hp(exp_config: ExperimentConfig, trainer: Any) -> dict[str, np.ndarray]:
     return {k: np.full(exp_config.runs, v, np.float32) for k, v in one.items()}
 
 
+def added_carry_arrays(exp_config: ExperimentConfig) -> set[str]:
+    """The carry arrays a checkpoint saved by an older gymlab may lack: its traced fields added since."""
+    from gymlab.agents.core.fields import added_traced_fields
+
+    return {f"hp/{name}" for name in added_traced_fields(type(exp_config.agent))}
+
+
 def with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
     """`carries` with their numeric hyperparameters (`carries["hp"]`) replaced by the per-run `hp`."""
     import jax
@@ -191,7 +198,8 @@ class UnitProgram:
             return _UnitState(carries, [], 0)
         arrays, meta = saved
         flat = trees.prefixed(arrays, "carry/")
-        restored = trees.restore_like(self._host(carries), flat, f"unit file {job.storage.uri}/{job.name}")
+        restored = trees.restore_like(self._host(carries), flat, f"unit file {job.storage.uri}/{job.name}",
+                                      added_carry_arrays(job.exp_config))
         recs = trees.prefixed(arrays, "records/")
         return _UnitState(restored, [recs] if recs else [], int(meta["episodes_done"]))
 

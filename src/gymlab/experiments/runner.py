@@ -126,7 +126,7 @@ def _run_locked(exp_config: ExperimentConfig, out, progress, quiet, tb_out, back
         carries = units.with_hp(carries, hp)
     if status == "continue":
         _start_continuation(out, exp_config)
-    carries, state = _load_checkpoint(out, carries)
+    carries, state = _load_checkpoint(out, carries, units.added_carry_arrays(exp_config))
     if state.done:  # a folder seeded by a sweep's halving (sweeps/halving.py) has had no session yet
         say(f"{'resuming' if state.sessions else 'continuing'} {out} at episode {state.done} of {episodes}")
     elapsed = _begin_session(out, exp_config, state, (session_start, compile_start))
@@ -327,15 +327,16 @@ def _read_checkpoint(out: Path) -> tuple[tuple[dict, dict, int] | None, _Progres
     return (carry_arrays, recs, done), state
 
 
-def _load_checkpoint(out: Path, template: Any) -> tuple[Any, _Progress]:
-    """The saved carries (placed like `template`) and progress, or `template` and a fresh start."""
+def _load_checkpoint(out: Path, template: Any, optional: set[str]) -> tuple[Any, _Progress]:
+    """The saved carries (placed like `template`; arrays in `optional` may be absent) and progress, or
+    `template` and a fresh start."""
     import jax
 
     saved, state = _read_checkpoint(out)
     if saved is None:
         return template, state
     path = out / CHECKPOINT_DIR / CHECKPOINT_FILE
-    restored = _trees.restore_like(template, saved[0], f"checkpoint {path}")
+    restored = _trees.restore_like(template, saved[0], f"checkpoint {path}", optional)
     # placed like the template's device arrays; a backend with host (numpy) carries keeps them on the host
     carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding) if isinstance(ref, jax.Array)
                            else saved, restored, template)

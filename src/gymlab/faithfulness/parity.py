@@ -78,7 +78,8 @@ def dqn_cases() -> list[Case]:
 
 
 def reinforce_cases() -> list[Case]:
-    """The study preset (Adam) and SGD on both envs; gamma 0.99 with the gamma^t factor on and off."""
+    """The study preset (Adam) and SGD on both envs; gamma 0.99 with the gamma^t factor on and off, and
+    with an entropy bonus."""
     out = []
     for env_id, reward in (("CartPole-v0", 1.0), ("Acrobot-v1", -1.0)):
         study = get_preset("reinforce", env_id)
@@ -91,6 +92,10 @@ def reinforce_cases() -> list[Case]:
                                      discount_policy_gradient=discount)
         label = f"gamma 0.99, gamma^t factor {'on' if discount else 'off'}"
         out.append(Case("reinforce", "CartPole-v0", label, config))
+    # CartPole only: in float32, Acrobot's returns with gamma < 1 part by ~1e-4 over 200 updates with or
+    # without the bonus (rounding); tests/reference/test_parity_float64.py holds both envs to 1e-10.
+    config = dataclasses.replace(get_preset("reinforce", "CartPole-v0"), gamma=0.99, entropy_coef=0.05)
+    out.append(Case("reinforce", "CartPole-v0", "gamma 0.99, entropy bonus 0.05", config))
     return out
 
 

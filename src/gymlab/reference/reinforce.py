@@ -3,8 +3,9 @@
 Per episode: sample actions from Categorical(logits = policy(s)) on gymnasium.make(env_id), then one
 update of each network on the whole episode with its own optimizer (`optim.Adam`, or `optim.SGD`):
 delta_t = G_t - v(S_t), value loss sum_t delta_t^2 / 2, policy loss -sum_t gamma^t delta_t ln pi(A_t|S_t)
-with delta held constant (gamma^t dropped when `discount_policy_gradient` is False), both summed and
-back-propagated once; the same rule as `gymlab.agents.reinforce.loop` (Sutton & Barto §13.4, episodic).
+with delta held constant (gamma^t dropped when `discount_policy_gradient` is False) minus
+entropy_coef * sum_t H(pi(.|S_t)), both summed and back-propagated once; the same rule as
+`gymlab.agents.reinforce.loop` (Sutton & Barto §13.4, episodic).
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ class Agent:
         t = torch.arange(len(rewards), dtype=dtype)
         weight = torch.tensor(c.gamma, dtype=dtype) ** t if c.discount_policy_gradient else torch.ones_like(t)
         policy_loss = -(weight * delta.detach() * log_prob).sum()
+        if c.entropy_coef:
+            policy_loss = policy_loss - c.entropy_coef * -(log_pi.exp() * log_pi).sum(dim=1).sum()
         value_loss = 0.5 * (delta**2).sum()
         loss = policy_loss + value_loss
         self.opt_policy.zero_grad()

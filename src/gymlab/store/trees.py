@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from typing import Any
 
 import numpy as np
@@ -30,15 +31,19 @@ def prefixed(arrays: dict[str, np.ndarray], prefix: str) -> dict[str, np.ndarray
     return {k.removeprefix(prefix): v for k, v in arrays.items() if k.startswith(prefix)}
 
 
-def restore_like(template: Any, flat: dict[str, np.ndarray], what: str) -> Any:
+def restore_like(template: Any, flat: dict[str, np.ndarray], what: str, optional: Collection[str] = ()) -> Any:
     """`template`'s structure (arrays or ShapeDtypeStructs) filled with the arrays of `flat`; names,
-    shapes and dtypes must match."""
+    shapes and dtypes must match. A name in `optional` that `flat` lacks keeps the template's array (a
+    traced field added since the carry was saved: the run's config holds the value it was trained with)."""
     import jax
 
     paths, treedef = jax.tree_util.tree_flatten_with_path(template)
+    names = ["/".join(_key_name(k) for k in path) for path, _ in paths]
     leaves = []
-    for path, leaf in paths:
-        name = "/".join(_key_name(k) for k in path)
+    for name, (_, leaf) in zip(names, paths):
+        if name not in flat and name in optional and hasattr(leaf, "__array__"):
+            leaves.append(leaf)
+            continue
         if name not in flat:
             raise ExperimentError(f"{what} lacks the array {name!r}")
         array, shape, dtype = flat[name], tuple(leaf.shape), np.dtype(leaf.dtype)
@@ -46,8 +51,8 @@ def restore_like(template: Any, flat: dict[str, np.ndarray], what: str) -> Any:
             raise ExperimentError(f"{what}: {name!r} is {array.dtype}{list(array.shape)}, "
                                   f"expected {dtype}{list(shape)}")
         leaves.append(array)
-    if len(flat) != len(leaves):
-        extra = sorted(set(flat) - {"/".join(_key_name(k) for k in p) for p, _ in paths})
+    extra = sorted(set(flat) - set(names))
+    if extra:
         raise ExperimentError(f"{what} has unexpected arrays: {', '.join(extra[:3])}")
     return jax.tree_util.tree_unflatten(treedef, leaves)
 

@@ -15,17 +15,23 @@ def hp(default: Any, help: str) -> Any:
     return dataclasses.field(default=default, metadata={"help": help, "traced": False})
 
 
-def traced(default: float, help: str) -> Any:
+def traced(default: float, help: str, added_in: str | None = None) -> Any:
     """A traced config field (data): a float that travels in the carry (`carry["hp"]`, float32), so runs
-    and sweep cells that differ only in traced fields share one compiled program."""
+    and sweep cells that differ only in traced fields share one compiled program. `added_in`: the gymlab
+    version that added it; a carry saved before has no value for it and was trained with `default`."""
     if not isinstance(default, float):
         raise TypeError("traced fields are floats")
-    return dataclasses.field(default=default, metadata={"help": help, "traced": True})
+    return dataclasses.field(default=default, metadata={"help": help, "traced": True, "added_in": added_in})
 
 
 def traced_fields(config_cls: type) -> tuple[str, ...]:
     """The names of `config_cls`'s traced fields, in field order (none for a Config without marks)."""
     return tuple(f.name for f in dataclasses.fields(config_cls) if f.metadata.get("traced"))
+
+
+def added_traced_fields(config_cls: type) -> tuple[str, ...]:
+    """The traced fields added after the first folders were written (`traced(..., added_in=...)`)."""
+    return tuple(f.name for f in dataclasses.fields(config_cls) if f.metadata.get("added_in"))
 
 
 def static_fields(config_cls: type) -> tuple[str, ...]:

@@ -15,6 +15,10 @@ class Config:
     lr_policy: float = fields.traced(1e-3, "policy step size alpha_theta")
     lr_value: float = fields.traced(1e-3, "value (baseline) step size alpha_w")
     hidden: tuple[int, ...] = fields.hp((128,), "hidden layer widths of both the policy and the value network")
+    entropy_coef: float = fields.traced(
+        0.0, "weight of the policy's entropy bonus, beta * sum_t H(pi(.|S_t)) (0: the book's rule, the study's)",
+        added_in="0.4.0",
+    )
     optimizer: str = fields.hp("adam", "optimizer of both networks: adam or sgd")
     discount_policy_gradient: bool = fields.hp(
         True, "multiply the policy step at time t by gamma^t, as in the book (False: drop that factor)"
@@ -24,5 +28,6 @@ class Config:
         fields.check_unit("gamma", self.gamma)
         fields.check_positive("lr_policy", self.lr_policy)
         fields.check_positive("lr_value", self.lr_value)
+        fields.require(self.entropy_coef >= 0, f"entropy_coef must be >= 0, got {self.entropy_coef}")
         fields.check_hidden("hidden", self.hidden)
         fields.check_choice("optimizer", self.optimizer, ("adam", "sgd"))

@@ -114,12 +114,15 @@ class ReinforceTrainer(base.Trainer):
 
     def episode_losses(self, policy, value, obs, action, reward, mask, hp=None):
         """(policy_loss, value_loss, v) of one padded episode."""
-        c, gamma = self.config, self._hp(hp)["gamma"]
+        c, hp = self.config, self._hp(hp)
+        gamma = hp["gamma"]
         returns = losses.discounted_returns(reward, mask, gamma)
         log_pi = jax.nn.log_softmax(networks.mlp_apply(policy, obs))
         log_prob = jnp.take_along_axis(log_pi, action[:, None], axis=1)[:, 0]
         v = networks.mlp_apply(value, obs)[:, 0]
-        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, gamma, c.discount_policy_gradient)
+        entropy = -jnp.sum(jnp.exp(log_pi) * log_pi, axis=1)  # times entropy_coef 0: the same bits as without
+        pl, vl = losses.reinforce_losses(log_prob, v, returns, mask, gamma, c.discount_policy_gradient,
+                                         entropy, hp["entropy_coef"])
         return pl, vl, v
 
     def _recorded(self, carry, traj, loss, value_mean):

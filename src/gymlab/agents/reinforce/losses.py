@@ -35,17 +35,22 @@ def discounted_returns(rewards: jax.Array, mask: jax.Array, gamma: float, chunk:
 
 
 def reinforce_losses(
-    log_prob: jax.Array, value: jax.Array, returns: jax.Array, mask: jax.Array, gamma: float, discount_t: bool
+    log_prob: jax.Array, value: jax.Array, returns: jax.Array, mask: jax.Array, gamma: float, discount_t: bool,
+    entropy: jax.Array | None = None, entropy_coef: float = 0.0,
 ) -> tuple[jax.Array, jax.Array]:
     """(policy_loss, value_loss) of one episode (Sutton & Barto §13.4).
 
     delta_t = G_t - v(S_t); value_loss = sum_t delta_t^2 / 2, whose gradient is -sum_t delta_t grad v,
     the book's w-step; policy_loss = -sum_t gamma^t delta_t ln pi(A_t|S_t) with delta held constant,
-    the book's theta-step (gamma^t dropped when `discount_t` is False). Sums run over valid steps only.
+    the book's theta-step (gamma^t dropped when `discount_t` is False). With `entropy` (H(pi(.|S_t)) per
+    step) the policy loss also subtracts entropy_coef * sum_t H_t, a bonus that keeps the policy from
+    becoming deterministic before it has seen a reward worth learning from. Sums run over valid steps only.
     """
     delta = jnp.where(mask, returns - value, 0.0)
     t = jnp.arange(log_prob.shape[0], dtype=log_prob.dtype)
     weight = gamma**t if discount_t else jnp.ones_like(t)
     policy_loss = -jnp.sum(jnp.where(mask, weight * lax.stop_gradient(delta) * log_prob, 0.0))
+    if entropy is not None:
+        policy_loss = policy_loss - entropy_coef * jnp.sum(jnp.where(mask, entropy, 0.0))
     value_loss = 0.5 * jnp.sum(delta**2)
     return policy_loss, value_loss
