@@ -1,11 +1,16 @@
 """Configs: frozen, every field documented, one-line validation errors naming the field; agents.get."""
 
 import dataclasses
+import re
+from pathlib import Path
 
 import pytest
+import yaml
 
 from gymlab import agents
 from gymlab.configs import presets
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.mark.parametrize("name", agents.ALGORITHMS)
@@ -130,4 +135,11 @@ def test_tuned_presets_carry_their_episode_budget_and_name_their_search():
         study = presets.get_preset(row["algo"], row["env"], "study")
         changed = [k for k, v in row["values"].items() if getattr(study, k) != v]
         assert changed and all("docs/tuning.md" in row["sources"][k] for k in changed)
+        for source in row["sources"].values():  # every search named is a spec file that loads
+            for name in re.findall(r"docs/tuning/[\w.-]+\.yaml", source):
+                assert yaml.safe_load((ROOT / name).read_text())["runs"] > 0, name
+    assert presets.get_preset("reinforce", "Acrobot-v1", "tuned").entropy_coef > 0
+    acrobot = next(r for r in rows if (r["algo"], r["env"]) == ("reinforce", "Acrobot-v1"))
+    assert "reinforce-Acrobot-v1-entropy.yaml" in acrobot["sources"]["entropy_coef"]
+    assert "reinforce-Acrobot-v1.yaml" in acrobot["sources"]["lr_policy"]
     assert resolve_config("dqn", "CartPole-v0").episodes == 1000  # the study preset keeps the defaults

@@ -22,6 +22,7 @@ _REINFORCE_STUDY = {
     "hidden": ((128,), "study silent; one hidden layer of 128 ReLU units, the PyTorch REINFORCE example's width"),
     "optimizer": ("adam", "study silent; Adam, the standard with the '1e-3 used in many implementations' it cites"),
     "discount_policy_gradient": (True, "Sutton & Barto §13.4 pseudocode (the study's Figure 3): gamma^t factor"),
+    "entropy_coef": (0.0, "Sutton & Barto §13.4 pseudocode (the study's Figure 3): no entropy bonus"),
 }
 _DQN_STUDY = {
     "gamma": (1.0, f"{STUDY} §3.2: gamma = 1 always"),
@@ -115,15 +116,19 @@ def experiment_values(algo: str, env_id: str, name: str | None = None) -> dict[s
 
 
 def _tuned(algo: str, env_id: str, search: str, episodes: int, values: dict[str, Any], confirmed: str,
-           chunk: int | None = None) -> None:
+           chunk: int | None = None, then: tuple[str, dict[str, Any]] | None = None) -> None:
     """Register preset "tuned" for (algo, env_id): the study preset with the `values` that gymlab's own
     search `search` (a spec in docs/tuning/) chose, trained `episodes` episodes (in chunks of `chunk`, the
-    search's, where it is not the default: bits depend on the chunks); `confirmed` is its 20-run
-    confirmation on fresh keys. docs/tuning.md holds the search's space, rungs, cost and ranking."""
+    search's, where it is not the default: bits depend on the chunks); `then`: (a later search, the values
+    it chose on top); `confirmed` is the 20-run confirmation on fresh keys. docs/tuning.md holds each
+    search's space, rungs, cost and ranking."""
     where = f"the search docs/tuning/{search}.yaml (docs/tuning.md); confirmed: {confirmed}"
+    later_search, later = then or ("", {})
     study = _PRESETS[algo, env_id, "study"]
-    entries = {k: (v, f"{note}; kept in tuned") for k, (v, note) in study.items() if k not in values}
+    entries = {k: (v, f"{note}; kept in tuned") for k, (v, note) in study.items() if k not in values | later}
     entries |= {k: (v, f"tuned: chosen by {where}") for k, v in values.items()}
+    entries |= {k: (v, f"tuned: chosen by the search docs/tuning/{later_search}.yaml (docs/tuning.md) on top of "
+                       f"docs/tuning/{search}.yaml's values; confirmed: {confirmed}") for k, v in later.items()}
     _PRESETS[algo, env_id, "tuned"] = entries
     _EXPERIMENT[algo, env_id, "tuned"] = {"episodes": (episodes, f"tuned: the budget of {where}")} | (
         {} if chunk is None else {"chunk_episodes": (chunk, f"the chunks of {where}: the same bits")})
@@ -143,9 +148,10 @@ _tuned("dqn", "Acrobot-v1", "dqn-Acrobot-v1", 300,
 _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
        {"lr_policy": 0.00752969, "lr_value": 0.0252835, "gamma": 0.995031, "hidden": (64,)},
        "`gymlab train reinforce Acrobot-v1 --preset tuned --runs 20 --seed 2026` (the study experiment's 2000 "
-       "episodes; the search ran 1000, where 14/20 solve): 17/20 runs solve (a 100-episode mean <= 100), "
-       "16/20 end so, in 266 episodes (median, unsolved runs last; the study preset 1588); 2-3 runs in 20 "
-       "never reach the goal (every episode 500 steps, also after 4000 episodes): the goal of 19/20 is not met")
+       "episodes): 20/20 runs solve (a 100-episode mean <= 100), 17/20 end so, in 426.5 episodes (median; "
+       "quartiles 284.5-511.25; the study preset 1588 and 15/20); converged 92.94 +- 8.14, 95% CI [90.35, 97.85]; "
+       "--seed 4040 also 20/20; without the entropy bonus 17/20 (2026) and 13/20 (77)",
+       then=("reinforce-Acrobot-v1-entropy", {"entropy_coef": 0.4}))
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        {"lr": 0.00117622, "gamma": 0.98673, "tau": 0.0157321, "eps_decay": 0.997763, "eps_end": 0.00210801,
         "grad_clip_max": 44.2411, "lr_decay_updates": 40000, "hidden": (128, 128)},
