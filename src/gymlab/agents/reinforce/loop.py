@@ -5,8 +5,8 @@ that stops after the episode's end, into buffers of `max_steps_in_episode` steps
 end are masked out (their observations are zero, so nothing non-finite can leak into the gradients).
 Then one update per network over the whole episode: the value step on sum_t delta_t^2 / 2 and the
 policy step on -sum_t gamma^t delta_t ln pi (minus entropy_coef * sum_t H(pi(.|S_t)), 0 in the book and
-the study), each with its own optimizer and step size (alpha_w, alpha_theta). With plain SGD this is exactly the book's per-step updates accumulated over the episode
-with the parameters held fixed during it.
+the study), each with its own optimizer and step size (alpha_w, alpha_theta). With plain SGD this is
+exactly the book's per-step updates accumulated over the episode with the parameters held fixed during it.
 """
 
 from __future__ import annotations
