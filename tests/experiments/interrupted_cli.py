@@ -2,7 +2,7 @@
 
 GYMLAB_TEST_MODE=slow: every chunk waits 0.3 s first, so the test can kill the process mid-run.
 GYMLAB_TEST_MODE=gated: after two chunks, every chunk waits until the file GYMLAB_TEST_GATE exists (the
-tests hold a process mid-run for as long as they need).
+tests hold a process mid-run for as long as they need); with --backend ray, the driver's chunks do.
 GYMLAB_TEST_MODE=die-in-save: the process SIGKILLs itself while writing its second checkpoint, after
 the temporary file is written and before it replaces the old checkpoint.
 GYMLAB_TEST_MODE=die-at: GYMLAB_TEST_DIE_AT="module:function:N"; the process SIGKILLs itself on the Nth
@@ -45,6 +45,20 @@ if MODE in ("slow", "gated"):
         return batch
 
     backend.batched = slow_batched
+
+if MODE == "gated":
+    from gymlab.backends import ray_backend  # imports no Ray itself
+
+    real_advance = ray_backend._RaySession.advance
+    ray_chunks = []
+
+    def gated_advance(self, carries, n):
+        ray_chunks.append(n)
+        while len(ray_chunks) > 2 and not os.path.exists(os.environ["GYMLAB_TEST_GATE"]):
+            time.sleep(0.05)
+        return real_advance(self, carries, n)
+
+    ray_backend._RaySession.advance = gated_advance
 
 elif MODE == "die-in-save":
     real_replace = os.replace

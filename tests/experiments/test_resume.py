@@ -21,9 +21,9 @@ HERE = Path(__file__).parent
 ARGS = ["train", "reinforce", "CartPole-v0", "--runs", "2", "--episodes", "12", "--set", "chunk_episodes=2", "--quiet"]
 
 
-def gymlab(args, mode="", **popen):
+def gymlab(args, mode="", gate=None, **popen):
     """Start `gymlab args` (through interrupted_cli.py with GYMLAB_TEST_MODE=mode) in a subprocess."""
-    env = {**os.environ, "GYMLAB_TEST_MODE": mode}
+    env = {**os.environ, "GYMLAB_TEST_MODE": mode, "GYMLAB_TEST_GATE": str(gate)}
     cmd = [sys.executable, str(HERE / "interrupted_cli.py"), *map(str, args)]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
 
@@ -56,7 +56,9 @@ def reference(tmp_path_factory):
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["SIGKILL", "SIGINT"])
 def test_killed_mid_run_then_resumed_equals_uninterrupted(reference, tmp_path, sig):
     out = tmp_path / "killed"
-    proc = gymlab([*ARGS, "--out", out], mode="slow")
+    # Gated: after two chunks the process waits for a file that never appears, so the signal lands
+    # mid-run however slow or loaded the machine is.
+    proc = gymlab([*ARGS, "--out", out], mode="gated", gate=tmp_path / "never-opened")
     deadline = time.monotonic() + 240
     while episodes_saved(out) < 4:
         assert proc.poll() is None, proc.communicate()[1]

@@ -165,13 +165,18 @@ def killed_locally(args: list, folder: Path, episodes: int, timeout: float = 240
     return episodes_saved(folder)
 
 
-def interrupted_on_ray(args: list, saved_in: Path, episodes: int) -> str:
+def interrupted_on_ray(args: list, saved_in: Path, episodes: int, gate: Path) -> str:
     """`gymlab args --backend ray` (CLI, in a namespace) sent SIGINT once `saved_in`'s checkpoint holds
-    `episodes` episodes; asserts it exits 130 and leaves none of the processes it started; its stderr."""
+    `episodes` episodes; asserts it exits 130 and leaves none of the processes it started; its stderr.
+    The driver is gated (`gate` must never appear): after two chunks it waits, so on a loaded machine
+    the signal still lands mid-run."""
     driver = subprocess.Popen(netns_command([*CLI, *args, "--backend", "ray", "--num-cpus-per-unit", "2"]),
-                              env=env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 240
-    while episodes_saved(saved_in) < episodes and driver.poll() is None and time.monotonic() < deadline:
+                              env=env(GYMLAB_TEST_MODE="gated", GYMLAB_TEST_GATE=str(gate)),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 600
+    while episodes_saved(saved_in) < episodes:
+        assert driver.poll() is None, f"the driver ended before {episodes} episodes: {driver.communicate()[1]}"
+        assert time.monotonic() < deadline, f"no checkpoint of {episodes} episodes in 600 s"
         time.sleep(0.01)
     ray_processes = descendants(driver.pid)  # Ray's own processes and gymlab's worker
     driver.send_signal(signal.SIGINT)

@@ -73,7 +73,7 @@ def test_ctrl_c_on_the_driver_saves_the_finished_chunks_and_leaves_no_ray_proces
     """Then the folder is finished on the local backend: the same bits as the uninterrupted local run."""
     root, _ = same_root
     out = root / "interrupted-dqn"
-    interrupted_on_ray([*TRAIN_DQN, "--out", out], out, 3)
+    interrupted_on_ray([*TRAIN_DQN, "--out", out], out, 3, out.parent / "never-opened")
     assert read_json(out / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(out) < 60
     done = subprocess.run([*CLI, *TRAIN_DQN, "--out", out], env=env(), capture_output=True, text=True)
     assert done.returncode == 0, done.stderr

@@ -108,7 +108,7 @@ def test_ctrl_c_on_a_ray_sweep_saves_the_finished_chunks_and_the_local_backend_f
     require_netns()
     out, reference = tmp_path / "interrupted", tmp_path / "reference"
     group = out / "groups" / "search-g0"
-    interrupted_on_ray([*sweep_args("interrupt"), "--out", out], group, 3)
+    interrupted_on_ray([*sweep_args("interrupt"), "--out", out], group, 3, out.parent / "never-opened")
     assert read_json(group / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(group) < 60
     assert not (out / "cells").exists()
     for folder in (out, reference):
