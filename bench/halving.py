@@ -62,6 +62,12 @@ def confirm_seconds(out: Path) -> float:
     return total
 
 
+def search_steps(out: Path) -> int:
+    """Environment steps the search phase's cells trained: the sum of their episodes' lengths."""
+    return sum(int(pd.read_parquet(f, columns=["length"])["length"].sum())
+               for f in (out / "cells").glob("*/records.parquet"))
+
+
 def winner_check(full: Path, halved: Path) -> str:
     """Whether the two searches confirmed the same best cell, or a paired P(improvement) CI of one over the other."""
     from gymlab.stats import core as stats
@@ -111,6 +117,11 @@ def main() -> None:
                 print(f"  {arm:8s} wall {walls[arm]:8.1f} s   search phase {search[arm]:8.1f} s")
             print(f"  ratio halving / full: whole command {walls['halving'] / walls['full']:.3f}, "
                   f"search phase {search['halving'] / search['full']:.3f} (goal <= 0.4)", flush=True)
+        # Halving's cells are prefixes of the full search's (the same bits), but later episodes are longer
+        # (learnt policies balance longer): this share, not the run-episodes', is what training alone costs.
+        steps = {arm: search_steps(folders[arm]) for arm in folders}
+        print(f"env steps of the search phase: halving {steps['halving']}, full {steps['full']}, "
+              f"ratio {steps['halving'] / steps['full']:.3f} (the wall ratio's floor before per-rung costs)")
         print(winner_check(folders["full"], folders["halving"]))
 
 

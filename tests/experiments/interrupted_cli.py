@@ -1,8 +1,8 @@
 """`gymlab` run as a subprocess with a handicap, for the resume tests (see test_resume.py).
 
-GYMLAB_TEST_MODE=slow: every chunk waits 0.3 s first, so the test can kill the process mid-run.
-GYMLAB_TEST_MODE=gated: after two chunks, every chunk waits until the file GYMLAB_TEST_GATE exists (the
-tests hold a process mid-run for as long as they need); with --backend ray, the driver's chunks do.
+GYMLAB_TEST_MODE=gated: every chunk waits 0.3 s first, and after two chunks, until the file
+GYMLAB_TEST_GATE exists (the tests hold a process mid-run for as long as they need); with --backend ray,
+the driver's chunks wait for it too.
 GYMLAB_TEST_MODE=die-in-save: the process SIGKILLs itself while writing its second checkpoint, after
 the temporary file is written and before it replaces the old checkpoint.
 GYMLAB_TEST_MODE=die-at: GYMLAB_TEST_DIE_AT="module:function:N"; the process SIGKILLs itself on the Nth
@@ -26,38 +26,38 @@ from gymlab.store import files as _io
 
 MODE = os.environ.get("GYMLAB_TEST_MODE", "")
 
-if MODE in ("slow", "gated"):
-    real_batched = backend.batched
-    chunks = []
 
-    def slow_batched(trainer):
-        batch = real_batched(trainer)
-        run = batch.run_episodes
+def wait_for_the_gate(chunks: list) -> None:
+    """After two chunks, wait until the gate file exists."""
+    while len(chunks) > 2 and not os.path.exists(os.environ["GYMLAB_TEST_GATE"]):
+        time.sleep(0.05)
 
-        def slow_run(carries, n):
-            time.sleep(0.3)
-            chunks.append(n)
-            while MODE == "gated" and len(chunks) > 2 and not os.path.exists(os.environ["GYMLAB_TEST_GATE"]):
-                time.sleep(0.05)
-            return run(carries, n)
-
-        batch.run_episodes = slow_run
-        return batch
-
-    backend.batched = slow_batched
 
 if MODE == "gated":
     from gymlab.backends import ray_backend  # imports no Ray itself
 
-    real_advance = ray_backend._RaySession.advance
-    ray_chunks = []
+    real_batched, real_advance = backend.batched, ray_backend._RaySession.advance
+    chunks, ray_chunks = [], []
+
+    def gated_batched(trainer):
+        batch = real_batched(trainer)
+        run = batch.run_episodes
+
+        def gated_run(carries, n):
+            time.sleep(0.3)
+            chunks.append(n)
+            wait_for_the_gate(chunks)
+            return run(carries, n)
+
+        batch.run_episodes = gated_run
+        return batch
 
     def gated_advance(self, carries, n):
         ray_chunks.append(n)
-        while len(ray_chunks) > 2 and not os.path.exists(os.environ["GYMLAB_TEST_GATE"]):
-            time.sleep(0.05)
+        wait_for_the_gate(ray_chunks)
         return real_advance(self, carries, n)
 
+    backend.batched = gated_batched
     ray_backend._RaySession.advance = gated_advance
 
 elif MODE == "die-in-save":

@@ -20,7 +20,7 @@ import pytest
 HERE = Path(__file__).parent
 SCENARIOS = HERE / "scenarios.py"
 STORAGE_SCENARIOS = HERE / "storage_scenarios.py"
-# The CLI through interrupted_cli.py, so GYMLAB_TEST_MODE=slow can slow its local chunks down.
+# The CLI through interrupted_cli.py, so GYMLAB_TEST_MODE=gated can hold it after two chunks.
 CLI = [sys.executable, str(HERE.parent / "experiments" / "interrupted_cli.py")]
 TWO_DEVICES = "--xla_force_host_platform_device_count=2"
 # The sweeps of the Ray sweep tests: (algo, grid, --set values). DQN: 3 cells of 2 runs (units of 1 and

@@ -35,7 +35,8 @@ def same_root(tmp_path_factory):
 
     def make(root):
         partial = root / "partial-reinforce"
-        held = killed_locally([*TRAIN_RF, "--out", partial], partial, 2, GYMLAB_TEST_MODE="slow")
+        held = killed_locally([*TRAIN_RF, "--out", partial], partial, 2, GYMLAB_TEST_MODE="gated",
+                              GYMLAB_TEST_GATE=str(root / "never-opened"))
         assert 2 <= held < 6, "the local run was not killed part-way"
         return scenario("same", root)
 

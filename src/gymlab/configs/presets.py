@@ -149,7 +149,7 @@ _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
        {"lr_policy": 0.00752969, "lr_value": 0.0252835, "gamma": 0.995031, "hidden": (64,)},
        "`gymlab train reinforce Acrobot-v1 --preset tuned --runs 20 --seed 2026` (the study experiment's 2000 "
        "episodes): 20/20 runs solve (a 100-episode mean <= 100), 17/20 end so, in 426.5 episodes (median; "
-       "quartiles 284.5-511.25; the study preset 1588 and 15/20); converged 92.94 +- 8.14, 95% CI [90.35, 97.85]; "
+       "quartiles 284.5-511.25; the study preset 1636 and 14/20); converged 92.94 +- 8.14, 95% CI [90.35, 97.85]; "
        "--seed 4040 also 20/20; without the entropy bonus 17/20 (2026) and 13/20 (77)",
        then=("reinforce-Acrobot-v1-entropy", {"entropy_coef": 0.4}))
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
