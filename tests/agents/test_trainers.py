@@ -85,6 +85,34 @@ def test_runs_are_independent(trainer):
     assert not np.array_equal(ra["length"], rb["length"])
 
 
+def test_map_groups_is_lax_map_for_one_item_or_several():
+    def fn(x):
+        return {"y": jnp.tanh(x["a"] @ x["b"]) * 0.3 + 0.1, "n": x["n"] + 1}
+
+    rng = np.random.default_rng(0)
+    for n in (1, 3):
+        xs = {"a": jnp.asarray(rng.normal(size=(n, 4, 8)), jnp.float32),
+              "b": jnp.asarray(rng.normal(size=(n, 8, 2)), jnp.float32), "n": jnp.arange(n)}
+        got = jax.jit(lambda xs: batch.map_groups(fn, xs))(xs)
+        want = jax.lax.map(fn, xs)
+        assert jax.tree.map(jnp.shape, got) == jax.tree.map(jnp.shape, want)  # the spare item is dropped
+        np.testing.assert_allclose(got["y"], want["y"], rtol=1e-6)
+        np.testing.assert_array_equal(got["n"], np.arange(1, n + 1))
+
+
+@pytest.mark.slow
+def test_a_device_holding_one_run_gives_the_bits_of_a_device_holding_several():
+    # This small DQN's run 0 rounded differently with 1 run per device than with 2 or 4 on an AVX2 EPYC
+    # before the device loop kept a spare item (agents/core/batch.py: map_groups).
+    trainer = dqn.make_trainer(dqn.Config(hidden=(32,), batch_size=16, memory_size=256, lr=1e-3), ENV)
+    keys = jnp.stack([agents.run_key(7, i) for i in range(8)])
+    bt = batch.BatchedTrainer(trainer)
+    first = lambda tree: jax.tree.map(lambda x: x[0], tree)  # noqa: E731
+    in_eight = first(bt.run_episodes(bt.init(keys), 6))
+    for runs in (1, 2):
+        assert _equal(first(bt.run_episodes(bt.init(keys[:runs]), 6)), in_eight), f"{runs} runs"
+
+
 @pytest.mark.slow
 def test_same_run_same_bits_in_any_batch(trainer):
     # 4 runs over 2 devices; 1, 3 and 20 runs are padded (under vmap: to whole groups per device, so

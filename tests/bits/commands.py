@@ -29,7 +29,9 @@ COMMANDS: list[tuple[str, list[str]]] = [
     ("dqn-ac", ["train", "dqn", "Acrobot-v1", "--runs", "2", "--episodes", "2"]),
     # 0.2.1's `tuned` presets spelled out (issue 19 re-tuned them): REINFORCE's equalled the study's values
     ("rf-cp-tuned", ["train", "reinforce", "CartPole-v0", "--runs", "2", "--episodes", "3", "--set", "gamma=1.0"]),
-    ("dqn-cp-tuned", ["train", "dqn", "CartPole-v0", "--runs", "2", "--episodes", "4", *[
+    # 4 runs, two per device: with one, 0.2.1's program rounded this net otherwise on an AVX2 EPYC (fixed
+    # since: agents/core/batch.py map_groups), so only a layout of several compares like with like there
+    ("dqn-cp-tuned", ["train", "dqn", "CartPole-v0", "--runs", "4", "--episodes", "4", *[
         a for kv in ("gamma=0.99", "lr=1e-3", "lr_decay_updates=50000", "lr_end=0.0", "hidden=[128,128]",
                      "memory_size=100000", "eps_end=0.01", "eps_decay=0.9995") for a in ("--set", kv)]]),
     ("host-dqn", ["train", "dqn", "gymnasium:CartPole-v0", "--runs", "2", "--episodes", "3", "--set", "lr=3e-4"]),

@@ -15,6 +15,7 @@ Prints one JSON line (what the units reported); the test compares the folders wi
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -108,17 +109,29 @@ def ray_cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
     return subprocess.run([str(ray), *args], capture_output=True, text=True, env=env(), check=check, timeout=120)
 
 
-def raylets() -> dict[int, str]:
-    """{pid: cmdline} of every raylet process on this machine."""
+def processes() -> dict[int, str]:
+    """{pid: cmdline} of every process on this machine."""
     found = {}
     for cmd in Path("/proc").glob("[0-9]*/cmdline"):
         try:
-            line = cmd.read_bytes().replace(b"\0", b" ").decode()
-        except OSError:
+            found[int(cmd.parent.name)] = cmd.read_bytes().replace(b"\0", b" ").decode()
+        except (OSError, ValueError):
             continue
-        if "/raylet " in line or line.startswith("raylet "):
-            found[int(cmd.parent.name)] = line
     return found
+
+
+def raylets() -> dict[int, str]:
+    """{pid: cmdline} of every raylet process on this machine."""
+    return {pid: line for pid, line in processes().items() if "/raylet " in line or line.startswith("raylet ")}
+
+
+def stop_cluster(port: str) -> None:
+    """SIGKILL this cluster's processes (GCS, raylets, agents: the ones naming its port; its workers
+    exit with their raylet), not `ray stop`, which kills every Ray on the machine, other tests' too."""
+    for pid, line in processes().items():
+        if f":{port}" in line or f"port={port}" in line:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
 
 
 def cluster(root: Path) -> dict:
@@ -129,13 +142,22 @@ def cluster(root: Path) -> dict:
     head = set(raylets())
     ray_cli("start", f"--address={address}", "--num-cpus=2", "--disable-usage-stats")
     second = sorted(set(raylets()) - head)
-    report: dict = {"second_raylets": second}
+    report: dict = {"second_raylets": second, "beside_the_cluster": beside_the_cluster()}
     try:
         report.update(node_lost(root, address, second))
         report.update(driver_killed(root, address))
     finally:
-        ray_cli("stop", "--force", check=False)
+        stop_cluster(port)
     return report
+
+
+def beside_the_cluster() -> int:
+    """CPUs of the Ray that a backend with no address opens while `ray start` has a cluster here: its own
+    instance's 1, where ray.init() alone would join the cluster's 4 (and with num_cpus, fail)."""
+    code = ("from gymlab.backends.local import open_backend\n"
+            "with open_backend('ray', num_cpus=1, quiet=True) as b: print(int(b.ray.cluster_resources()['CPU']))")
+    return int(subprocess.run([sys.executable, "-c", code], env=env(), capture_output=True, text=True,
+                              check=True, timeout=300).stdout.split()[-1])
 
 
 def node_lost(root: Path, address: str, second: list[int]) -> dict:

@@ -87,6 +87,10 @@ def test_a_worker_killed_mid_unit_resumes_that_unit_from_its_file_and_the_others
     assert_same_results(root / "local-killed", root / "ray-killed")
 
 
+def test_a_backend_without_an_address_starts_its_own_ray_beside_a_started_cluster(cluster_root):
+    assert cluster_root[1]["beside_the_cluster"] == 1  # its own 1 CPU, not the two nodes' 4
+
+
 def test_losing_a_node_moves_its_units_to_the_head_which_resumes_them(cluster_root):
     root, report = cluster_root
     assert report["nodes"] == 2 and report["second_raylets"]

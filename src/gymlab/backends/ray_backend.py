@@ -134,9 +134,11 @@ class RayBackend:
         if self.owns_ray:
             if address:
                 check_reachable(address)
+            # "local": a new instance even where `ray start` left a cluster's address in Ray's temp folder,
+            # which ray.init() without an address would join (with num_cpus: an error)
             options = {"address": address} if address else {
-                "num_cpus": num_cpus or os.cpu_count(), "object_store_memory": object_store_mb << 20,
-                "include_dashboard": False}
+                "address": "local", "num_cpus": num_cpus or os.cpu_count(),
+                "object_store_memory": object_store_mb << 20, "include_dashboard": False}
             try:
                 with warnings.catch_warnings():  # Ray's fork+exec of its own processes is safe under JAX
                     warnings.filterwarnings("ignore", message="os.fork", category=RuntimeWarning)

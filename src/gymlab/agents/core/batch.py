@@ -17,7 +17,8 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jax.sharding import Mesh, PartitionSpec
+from jax import lax
+from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from gymlab.agents.core.trainer import Trainer
 
@@ -35,15 +36,16 @@ class BatchedTrainer:
             raise ValueError(f"batch_mode must be vmap or map, got {self.batch_mode!r}")
         self.mesh = Mesh(np.array(self.devices), ("runs",))
         self._init = self._sharded(lambda keys: self._per_device(trainer._init, keys))
+        self._init_group = jax.jit(jax.vmap(trainer._init))
         self._runs = {}
 
     def _per_device(self, fn, *args):
         if self.batch_mode == "vmap":  # groups of VMAP_GROUP runs (the padding makes the count a multiple)
             n = jax.tree.leaves(args)[0].shape[0]
             grouped = jax.tree.map(lambda x: x.reshape(n // VMAP_GROUP, VMAP_GROUP, *x.shape[1:]), args)
-            out = jax.lax.map(lambda a: jax.vmap(fn)(*a), grouped)
+            out = map_groups(lambda a: jax.vmap(fn)(*a), grouped)
             return jax.tree.map(lambda x: x.reshape(n, *x.shape[2:]), out)
-        return jax.lax.map(lambda a: fn(*a), args)
+        return map_groups(lambda a: fn(*a), args)
 
     def _sharded(self, fn):
         spec = PartitionSpec("runs")
@@ -61,9 +63,23 @@ class BatchedTrainer:
         return jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], extra, axis=0)]), tree), runs
 
     def init(self, keys: jax.Array) -> dict:
-        """Carries of len(keys) runs, run r from keys[r]."""
-        padded, runs = self._pad(jnp.asarray(keys))
-        return _unpad(self._init(padded), runs)
+        """Carries of len(keys) runs, run r from keys[r].
+
+        Under vmap, one group's program initialises every group, one call each: XLA compiles a loop over
+        several groups with other vector code than one group alone, and on some CPUs (an AVX2 EPYC; not
+        with `--xla_cpu_max_isa=AVX`, no FMA) a weight's last bit then depended on how many groups a
+        device held.
+        """
+        keys = jnp.asarray(keys)
+        if self.batch_mode != "vmap":
+            padded, runs = self._pad(keys)
+            return _unpad(self._init(padded), runs)
+        runs = keys.shape[0]
+        padded = jnp.concatenate([keys, jnp.repeat(keys[-1:], -runs % VMAP_GROUP, axis=0)])
+        groups = [self._init_group(padded[i:i + VMAP_GROUP]) for i in range(0, padded.shape[0], VMAP_GROUP)]
+        carries = groups[0] if len(groups) == 1 else jax.tree.map(lambda *g: jnp.concatenate(g), *groups)
+        # on this trainer's devices, as the sharded program's outputs are (the group's ran on the default one)
+        return jax.device_put(_unpad(carries, runs), NamedSharding(self.mesh, PartitionSpec()))
 
     def run_episodes(self, carries: dict, n: int) -> tuple[dict, dict]:
         """The next n episodes of every run: (carries, records with a leading [runs] axis)."""
@@ -88,3 +104,25 @@ def _unpad(tree, runs: int):
     if jax.tree.leaves(tree)[0].shape[0] == runs:
         return tree
     return jax.tree.map(lambda x: x[:runs], tree)
+
+
+def map_groups(fn, xs):
+    """`lax.map(fn, xs)` over the leading axis (a device's runs, or groups of them), in a loop whose trip
+    count XLA cannot read off.
+
+    XLA turns a loop over a single item into straight code and fuses it anew; on some CPUs (an AVX2
+    EPYC) that rounds differently, so a device holding one run (or group) gave other bits than one
+    holding two. So the loop never sees one item (a spare copy of the last rides along, never computed)
+    and its count sits behind an optimization barrier: one body, compiled alike for any count.
+    """
+    n = jax.tree.leaves(xs)[0].shape[0]
+    count = lax.optimization_barrier(jnp.int32(n))
+    xs = jax.tree.map(lambda x: jnp.concatenate([x, x[-1:]]), xs)  # never size 1: see above
+    shapes = jax.eval_shape(fn, jax.tree.map(lambda x: x[0], xs))
+    out = jax.tree.map(lambda s: jnp.zeros((n + 1, *s.shape), s.dtype), shapes)
+
+    def body(i, out):
+        y = fn(jax.tree.map(lambda x: lax.dynamic_index_in_dim(x, i, keepdims=False), xs))
+        return jax.tree.map(lambda o, v: lax.dynamic_update_index_in_dim(o, v, i, 0), out, y)
+
+    return jax.tree.map(lambda o: o[:n], lax.fori_loop(0, count, body, out))
