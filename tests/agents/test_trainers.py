@@ -136,6 +136,32 @@ def test_same_run_same_bits_in_any_batch(trainer):
 
 
 @pytest.mark.slow
+def test_runs_in_blocks_give_the_bits_of_one_call(trainer):
+    # 13 runs in blocks of 4 (DQN) or 10 (REINFORCE, whole vmap groups): whole blocks, then a padded rest
+    keys = jnp.stack([agents.run_key(11, i) for i in range(13)])
+    whole = batch.BatchedTrainer(trainer)
+    blocks = batch.BatchedTrainer(trainer, block_runs=4)
+    assert blocks.block == (4 if trainer.batch_mode == "map" else 10)
+    expected = whole.run_episodes(whole.run_episodes(whole.init(keys), 3)[0], 3)
+    got = blocks.run_episodes(blocks.run_episodes(blocks.init(keys), 3)[0], 3)
+    assert _equal(got, expected)
+    # one program per shape: the block's and the rest's (padded to the devices; under vmap to whole groups)
+    shapes = {blocks.block, blocks._padded_size(13 % blocks.block)}
+    assert [f._cache_size() for f in blocks._runs.values()] == [len(shapes)]
+
+
+def test_the_chunk_program_compiles_once_for_any_input_layout():
+    # init's carries, a chunk's own outputs and a checkpoint's host arrays lie out differently; each
+    # layout used to cost a compile of the same program
+    trainer = dqn.make_trainer(dqn.Config(hidden=(8,), batch_size=4, memory_size=16), ENV)
+    bt = batch.BatchedTrainer(trainer)
+    carries, _ = bt.run_episodes(bt.init(jnp.stack([agents.run_key(3, i) for i in range(2)])), 1)
+    carries, _ = bt.run_episodes(carries, 1)
+    bt.run_episodes(jax.device_get(carries), 1)
+    assert bt._runs[1]._cache_size() == 1
+
+
+@pytest.mark.slow
 def test_make_train_and_greedy_action(trainer):
     algo = agents.get("dqn" if isinstance(trainer, dqn.DQNTrainer) else "reinforce")
     params, rec = algo.make_train(trainer.config, ENV, 4)(agents.run_key(0, 0))

@@ -130,3 +130,23 @@ def test_load_api_and_damaged_files(fake, tmp_path):
     assert "\n" not in str(info.value)
     with pytest.raises(GymlabError, match="no results folder"):
         results.load(tmp_path / "missing")
+
+
+@pytest.mark.slow
+def test_a_blocked_local_backend_trains_experiments_of_one_compile_group_with_one_program(tmp_path):
+    # successive halving's backend (sweeps/halving.py): rungs of 6 and 2 runs through one 2-run program
+    from gymlab.backends import local
+
+    sets = [("runs", "6"), ("episodes", "4"), ("chunk_episodes", "2"), ("hidden", "[8]"), ("batch_size", "8"),
+            ("memory_size", "64")]
+    six = resolve_config("dqn", "CartPole-v0", overrides=sets)
+    two = resolve_config("dqn", "CartPole-v0", overrides=sets + [("runs", "2"), ("lr", "3e-4")])
+    backend = local.LocalBackend(block_runs=2)
+    for cfg, name in ((six, "six"), (two, "two")):
+        run_experiment(cfg, tmp_path / name, progress=False, quiet=True, backend=backend)
+    (batch,) = backend._batches.values()  # lr is traced: one compile group
+    assert [f._cache_size() for f in batch._runs.values()] == [1]
+    run_experiment(two, tmp_path / "alone", progress=False, quiet=True)  # the plain local backend
+    assert_same_results(tmp_path / "alone", tmp_path / "two")
+    run_experiment(six, tmp_path / "six-alone", progress=False, quiet=True)
+    assert_same_results(tmp_path / "six-alone", tmp_path / "six")

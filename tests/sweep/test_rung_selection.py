@@ -3,6 +3,7 @@ which cells each rung keeps, and the order of the final ranking."""
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 import pytest
 from sweep_helpers import assert_refused
@@ -63,6 +64,20 @@ def test_each_rung_keeps_the_best_ceil_n_over_eta_and_the_last_keeps_all():
     assert [c["cell"] for c in selection[1]["cells"]] == ["c4", "c6", "c5"]  # ranked on rung 1's own rows
     # with rows of rung 0 only, the rule gives rung 0's survivors (what the sweep continues)
     assert sweep_scores.rung_selection(first, CELLS, True, plan)[-1]["kept"] == ["c4", "c5", "c6"]
+
+
+@pytest.mark.parametrize("by", ["iqm", "mean"])
+def test_selections_without_cis_are_the_selections_with_them(by):
+    # the sweep selects without bootstrap CIs (halving.search); the report's selections have them
+    plan = {"eta": 3, "rungs": 2, "episodes": [2, 6], "survivors": [7, 3]}
+    rng = np.random.default_rng(5)
+    first = rows({f"c{i}": list(rng.uniform(20, 200, 4).round()) for i in range(7)}, 0)
+    with_cis = sweep_scores.rung_selection(first, CELLS, True, plan, by)
+    without = sweep_scores.rung_selection(first, CELLS, True, plan, by, cis=False)
+    assert [s["kept"] for s in without] == [s["kept"] for s in with_cis]
+    assert [c["cell"] for c in without[0]["cells"]] == [c["cell"] for c in with_cis[0]["cells"]]
+    assert all(c["iqm"] == w["iqm"] and c["mean"] == w["mean"] and np.isnan(c["iqm_ci"]).all()
+               for c, w in zip(without[0]["cells"], with_cis[0]["cells"]))
 
 
 def test_lower_is_better_keeps_the_shortest_episodes():

@@ -10,19 +10,33 @@ from collections.abc import Iterator
 from typing import Any
 
 from gymlab.configs import algorithms
-from gymlab.configs.experiment import ExperimentConfig
+from gymlab.configs.experiment import ExperimentConfig, compile_group
 from gymlab.errors import ExperimentError
 
 BACKENDS = ("local", "ray")
 
 
 class LocalBackend:
-    """Every run in this process, one program over all host devices (the runner as it always was)."""
+    """Every run in this process, one program over all host devices (the runner as it always was).
+
+    With `block_runs` (a sweep's successive halving: the last rung's runs), experiments of more runs train
+    a block at a time, and experiments of one compile group share one batch, and so its compiled programs:
+    each rung of a search continues its survivors without tracing or compiling again.
+    """
 
     name = "local"
 
+    def __init__(self, block_runs: int | None = None):
+        self.block_runs = block_runs
+        self._batches: dict[Any, Any] = {}
+
     def session(self, exp_config: ExperimentConfig, trainer: Any) -> _LocalSession:
-        return _LocalSession(exp_config, algorithms.batched(trainer))
+        if self.block_runs is None or algorithms.is_host_loop(trainer):
+            return _LocalSession(exp_config, algorithms.batched(trainer))
+        key = compile_group(exp_config)
+        if key not in self._batches:
+            self._batches[key] = algorithms.batched(trainer, block_runs=self.block_runs)
+        return _LocalSession(exp_config, self._batches[key])
 
     def close(self) -> None:
         """Nothing to release."""

@@ -32,13 +32,14 @@ def is_host_loop(trainer: Any) -> bool:
     return hasattr(trainer, "batched")
 
 
-def batched(trainer: Any) -> Any:
-    """All runs of `trainer` at once: `.init(keys)`, `.run_episodes(carries, n)`."""
+def batched(trainer: Any, block_runs: int | None = None) -> Any:
+    """All runs of `trainer` at once: `.init(keys)`, `.run_episodes(carries, n)` (more than `block_runs` runs
+    a block at a time: agents/core/batch.py)."""
     from gymlab.agents.core.batch import BatchedTrainer
 
     if is_host_loop(trainer):  # the host loop batches itself
         return trainer.batched()
-    return BatchedTrainer(trainer)
+    return BatchedTrainer(trainer, block_runs=block_runs)
 
 
 def run_keys(seed: int, runs: int | Sequence[int]) -> Any:

@@ -62,14 +62,17 @@ def tuple_free(v: Any) -> Any:
     return "x".join(map(str, v)) if isinstance(v, (list, tuple)) else v
 
 
-def cell_scores(rows: pd.DataFrame, seed: int = stats.BOOTSTRAP_SEED) -> dict[str, Any]:
-    """The scores of one cell's rows (see the module docstring)."""
+def cell_scores(rows: pd.DataFrame, seed: int = stats.BOOTSTRAP_SEED, cis: bool = True) -> dict[str, Any]:
+    """The scores of one cell's rows (see the module docstring); without `cis`, no bootstrap CIs (NaN):
+    what ranking alone needs, in a fraction of the time."""
     x = rows["converged_mean"].to_numpy(dtype=float)
-    mean = stats.mean_std_ci(x, seed=seed)
+    mean = stats.mean_std_ci(x, seed=seed) if cis else {"mean": float(x.mean()) if x.size else math.nan,
+                                                          "ci_low": math.nan, "ci_high": math.nan}
     return {
         "runs": int(x.size),
         "iqm": float(stats.iqm(x)) if x.size else math.nan,
-        "iqm_ci": list(stats.bootstrap_ci(x, seed=seed, statistic=stats.iqm, normal="scipy")),
+        "iqm_ci": list(stats.bootstrap_ci(x, seed=seed, statistic=stats.iqm, normal="scipy")) if cis
+        else [math.nan, math.nan],
         "mean": mean["mean"],
         "mean_ci": [mean["ci_low"], mean["ci_high"]],
         "mean_all": float(rows["mean_all"].mean()),
@@ -79,14 +82,14 @@ def cell_scores(rows: pd.DataFrame, seed: int = stats.BOOTSTRAP_SEED) -> dict[st
 
 
 def rank_cells(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
-               by: str = "iqm") -> list[dict[str, Any]]:
+               by: str = "iqm", cis: bool = True) -> list[dict[str, Any]]:
     """Every cell of `cells` ({name, values}) with its scores and rank (1 = best), best first: by `by`
     (RANK_BY: the IQM, robust to a quarter of outlying runs, or the mean, which counts every run, such as
     those that never learn), then the other, then the mean over all episodes."""
     scored = []
     for cell in cells:
         mine = rows[rows["cell"] == cell["name"]]
-        scored.append({"cell": cell["name"], "values": cell["values"], **cell_scores(mine)})
+        scored.append({"cell": cell["name"], "values": cell["values"], **cell_scores(mine, cis=cis)})
     sign = 1.0 if higher_is_better else -1.0
     # ties (CartPole's many cells at 200) go to the faster learner: mean length over all episodes
     other = "mean" if by == "iqm" else "iqm"
@@ -165,16 +168,17 @@ def halving_ranking(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher
 
 
 def rung_selection(rung_rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
-                   halving: dict[str, Any], by: str = "iqm") -> list[dict[str, Any]]:
+                   halving: dict[str, Any], by: str = "iqm", cis: bool = True) -> list[dict[str, Any]]:
     """Successive halving's selections, for every rung the rows hold: {"rung", "episodes", "cells" (the
     cells still in, ranked by `rank_cells` on that rung's rows), "kept" (the best ceil(n / eta), all at the
-    last rung)}. The one rule: the sweep computes the survivors with it and the report reads them back."""
+    last rung)}. The one rule: the sweep computes the survivors with it and the report reads them back.
+    The ranks never use the CIs, so `cis=False` keeps the same selections."""
     alive, out = list(cells), []
     for rung, episodes in enumerate(halving["episodes"]):
         mine = rung_rows[rung_rows["rung"] == rung]
         if mine.empty:
             break
-        ranked = rank_cells(mine, alive, higher_is_better, by)
+        ranked = rank_cells(mine, alive, higher_is_better, by, cis)
         keep = len(alive) if rung == len(halving["episodes"]) - 1 else math.ceil(len(alive) / halving["eta"])
         kept = {s["cell"] for s in ranked[:keep]}
         out.append({"rung": rung, "episodes": episodes, "cells": ranked, "kept": [c["name"] for c in alive

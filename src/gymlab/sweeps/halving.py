@@ -6,8 +6,9 @@ the last rung is the full budget. Rung 0 is an ordinary search phase (`run.train
 continues the survivors' folders: their carries at the last chunk boundary and their records go into a
 new compile-group folder, `DIR/groups/search-r<r>-g<i>/`, made whole before it appears, as the
 checkpoint a continued experiment starts from (store/continuation.py), so a survivor is bit for bit
-`gymlab train` with its values and the larger budget, and only survivors are computed. A rung boundary
-costs a compile of the survivors' batch size and the copy of their carries.
+`gymlab train` with its values and the larger budget, and only survivors are computed. In this process
+every rung trains through one program of the last rung's runs, a block of runs at a time
+(backends/local.py), so a rung boundary costs no compile, only the copy of the survivors' carries.
 
 Every rung's scores come from each cell's records cut at that rung's budget, so the selection is the
 same whether a survivor has since been continued or not: a sweep killed at any point (in a rung, between
@@ -24,6 +25,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from gymlab.backends import local
 from gymlab.errors import ExperimentError
 from gymlab.experiments import runner
 from gymlab.experiments.progress import Say
@@ -40,6 +42,8 @@ def search(spec: dict[str, Any], out: Path, higher: bool, progress: bool, quiet:
     reached, the "rungs" rows: each cell scored at every rung it reached)."""
     plan = spec["halving"]
     alive = list(spec["cells"])
+    if getattr(where, "name", "local") == "local":  # this process: every rung through the last rung's program
+        where = local.LocalBackend(block_runs=plan["survivors"][-1] * spec["runs"])
     rung_frames: list[pd.DataFrame] = []
     for rung, episodes in enumerate(plan["episodes"]):
         Say(quiet)(f"rung {rung + 1} of {plan['rungs']}: {len(alive)} cells to {episodes} episodes")
@@ -51,7 +55,7 @@ def search(spec: dict[str, Any], out: Path, higher: bool, progress: bool, quiet:
             _continue_rung(rung_spec, out, rung, alive, plan["episodes"][rung - 1], progress, quiet, where)
         rung_frames.append(rung_rows(spec, out, alive, rung, episodes))
         selection = sweep_score.rung_selection(pd.concat(rung_frames, ignore_index=True), spec["cells"],
-                                               higher, plan, spec_mod.rank_by(spec))
+                                               higher, plan, spec_mod.rank_by(spec), cis=False)
         kept = set(selection[-1]["kept"])
         alive = [c for c in alive if c["name"] in kept]
     every = pd.concat(rung_frames, ignore_index=True)

@@ -8,6 +8,7 @@ another). Under vmap the runs go in groups of a fixed width, `VMAP_GROUP`, one g
 XLA compiles a vmap of another width to other matmul kernels whose float rounding differs, so a
 fixed width is what makes a run's bits the same whether 1, 5 or 20 runs share the program. A trainer
 with a `run_device(carries, n, group)` method runs a device's runs itself (REINFORCE regroups them).
+With `block_runs`, many runs go through one smaller program a block at a time (a sweep's rungs).
 """
 
 from __future__ import annotations
@@ -28,16 +29,24 @@ VMAP_GROUP = 5  # runs per vmap: 20 runs fill 2 groups per device on 2 devices w
 class BatchedTrainer:
     """`init(keys)` and `run_episodes(carries, n)` over a leading [runs] axis, jitted and sharded."""
 
-    def __init__(self, trainer: Trainer, devices=None, batch_mode: str | None = None):
+    def __init__(self, trainer: Trainer, devices=None, batch_mode: str | None = None, block_runs: int | None = None):
         self.trainer = trainer
         self.devices = list(devices) if devices is not None else jax.devices()
         self.batch_mode = batch_mode or trainer.batch_mode
         if self.batch_mode not in ("vmap", "map"):
             raise ValueError(f"batch_mode must be vmap or map, got {self.batch_mode!r}")
         self.mesh = Mesh(np.array(self.devices), ("runs",))
-        self._init = self._sharded(lambda keys: self._per_device(trainer._init, keys))
-        self._init_group = jax.jit(jax.vmap(trainer._init))
+        # every chunk's input is put in this one layout: jit compiles anew for each layout it is given, and
+        # init's replicated carries, a chunk's sharded outputs and a checkpoint's host arrays are three
+        self._runs_layout = NamedSharding(self.mesh, PartitionSpec("runs"))
+        if self.batch_mode == "vmap":  # one group's program for every group: see `init`
+            self._init_group = jax.jit(jax.vmap(trainer._init))
+        else:
+            self._init = self._sharded(lambda keys: self._per_device(trainer._init, keys))
         self._runs = {}
+        # With block_runs, more runs than a block go through one block's program a block at a time (the
+        # rest as one smaller call): a sweep's rungs of 270, 90 and 30 runs then share one compiled program.
+        self.block = self._padded_size(block_runs) if block_runs else None
 
     def _per_device(self, fn, *args):
         if self.batch_mode == "vmap":  # groups of VMAP_GROUP runs (the padding makes the count a multiple)
@@ -51,19 +60,21 @@ class BatchedTrainer:
         spec = PartitionSpec("runs")
         return jax.jit(jax.shard_map(fn, mesh=self.mesh, in_specs=spec, out_specs=spec, check_vma=False))
 
-    def _pad(self, tree):
-        runs = jax.tree.leaves(tree)[0].shape[0]
-        devices = len(self.devices)
-        per_device = -(-runs // devices)
+    def _padded_size(self, runs: int) -> int:
+        per_device = -(-runs // len(self.devices))
         if self.batch_mode == "vmap":  # whole groups of VMAP_GROUP runs on every device
             per_device = -(-per_device // VMAP_GROUP) * VMAP_GROUP
-        extra = per_device * devices - runs
+        return per_device * len(self.devices)
+
+    def _pad(self, tree):
+        runs = jax.tree.leaves(tree)[0].shape[0]
+        extra = self._padded_size(runs) - runs
         if extra == 0:
             return tree, runs
         return jax.tree.map(lambda x: jnp.concatenate([x, jnp.repeat(x[-1:], extra, axis=0)]), tree), runs
 
     def init(self, keys: jax.Array) -> dict:
-        """Carries of len(keys) runs, run r from keys[r].
+        """Carries of len(keys) runs, run r from keys[r] (under vmap, or in blocks, on the host).
 
         Under vmap, one group's program initialises every group, one call each: XLA compiles a loop over
         several groups with other vector code than one group alone, and on some CPUs (an AVX2 EPYC; not
@@ -71,18 +82,22 @@ class BatchedTrainer:
         device held.
         """
         keys = jnp.asarray(keys)
+        if self.batch_mode != "vmap" and self._blocked(keys):  # (vmap groups share one program already)
+            return self._by_blocks(self.init, keys)
         if self.batch_mode != "vmap":
             padded, runs = self._pad(keys)
             return _unpad(self._init(padded), runs)
         runs = keys.shape[0]
         padded = jnp.concatenate([keys, jnp.repeat(keys[-1:], -runs % VMAP_GROUP, axis=0)])
-        groups = [self._init_group(padded[i:i + VMAP_GROUP]) for i in range(0, padded.shape[0], VMAP_GROUP)]
-        carries = groups[0] if len(groups) == 1 else jax.tree.map(lambda *g: jnp.concatenate(g), *groups)
-        # on this trainer's devices, as the sharded program's outputs are (the group's ran on the default one)
-        return jax.device_put(_unpad(carries, runs), NamedSharding(self.mesh, PartitionSpec()))
+        # joined on the host: a device concatenate would compile anew for every number of groups
+        groups = [jax.device_get(self._init_group(padded[i:i + VMAP_GROUP]))
+                  for i in range(0, padded.shape[0], VMAP_GROUP)]
+        return _unpad(jax.tree.map(lambda *g: np.concatenate(g), *groups), runs)
 
     def run_episodes(self, carries: dict, n: int) -> tuple[dict, dict]:
         """The next n episodes of every run: (carries, records with a leading [runs] axis)."""
+        if self._blocked(carries):
+            return self._by_blocks(lambda c: self.run_episodes(c, n), carries)
         if n not in self._runs:
             run_device = getattr(self.trainer, "run_device", None)
             if self.batch_mode == "vmap" and run_device is not None:  # the trainer groups its runs itself
@@ -91,7 +106,19 @@ class BatchedTrainer:
                 step = functools.partial(self.trainer._run, n=n)
                 self._runs[n] = self._sharded(lambda c: self._per_device(step, c))
         padded, runs = self._pad(carries)
-        return _unpad(self._runs[n](padded), runs)
+        return _unpad(self._runs[n](jax.device_put(padded, self._runs_layout)), runs)
+
+    def _blocked(self, tree) -> bool:
+        return self.block is not None and jax.tree.leaves(tree)[0].shape[0] > self.block
+
+    def _by_blocks(self, fn, tree):
+        """`fn` of `tree` a block of runs at a time, the rest in one call; joined on the host (a run's bits do
+        not depend on the runs beside it, so they are those of one call over all)."""
+        host = jax.device_get(tree)
+        runs = jax.tree.leaves(host)[0].shape[0]
+        parts = [jax.device_get(fn(jax.tree.map(lambda x: x[i:i + self.block], host)))
+                 for i in range(0, runs, self.block)]
+        return jax.tree.map(lambda *p: np.concatenate(p), *parts)
 
     def policy_params(self, carries: dict) -> dict:
         """The per-run policy params (leading [runs] axis)."""

@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 from jax import lax
 
-from gymlab.agents.core import networks
+from gymlab.agents.core import batch, networks
 from gymlab.agents.core import records as common
 from gymlab.agents.core import trainer as base
 from gymlab.agents.reinforce import losses
@@ -156,7 +156,7 @@ class ReinforceTrainer(base.Trainer):
             carries, previous, runs_at = state  # runs_at[i]: the run whose carry is at row i
             order = jnp.argsort(-previous, stable=True)
             grouped = jax.tree.map(lambda x: x[order].reshape(runs // group, group, *x.shape[1:]), carries)
-            new, record = lax.map(group_episode, grouped)
+            new, record = batch.map_groups(group_episode, grouped)  # never a loop of one: see there
             new, record = jax.tree.map(lambda x: x.reshape(runs, *x.shape[2:]), (new, record))
             return (new, record["length"], runs_at[order]), (record, runs_at[order])
 
