@@ -143,3 +143,23 @@ def test_tuned_presets_carry_their_episode_budget_and_name_their_search():
     assert "reinforce-Acrobot-v1-entropy.yaml" in acrobot["sources"]["entropy_coef"]
     assert "reinforce-Acrobot-v1.yaml" in acrobot["sources"]["lr_policy"]
     assert resolve_config("dqn", "CartPole-v0").episodes == 1000  # the study preset keeps the defaults
+
+
+def test_the_loss_follow_up_cells_are_the_tuned_dqn_preset_and_its_huber_variant():
+    """docs/tuning.md ran the cells of docs/tuning/dqn-CartPole-v0-loss.yaml as `gymlab train dqn CartPole-v0
+    --preset tuned --runs 20 --seed 9090 [--set loss=huber]`: the same configs, so the same bits."""
+    from gymlab.configs.experiment import resolve_config
+    from gymlab.sweeps import spec as sweep_spec
+
+    request = sweep_spec.SweepRequest("dqn", "CartPole-v0")
+    spec = sweep_spec.resolve_spec(sweep_spec.load_spec_file(ROOT / "docs/tuning/dqn-CartPole-v0-loss.yaml", request))
+    base = sweep_spec.spec_base(spec)
+    assert sorted(c["values"]["loss"] for c in spec["cells"]) == ["huber", "mse"]
+    for cell in spec["cells"]:
+        cfg = sweep_spec.cell_config(base, cell["values"])
+        tuned = resolve_config("dqn", "CartPole-v0", preset="tuned",
+                               overrides=[("runs", 20), ("seed", 9090), ("loss", cell["values"]["loss"])])
+        assert cfg.agent == tuned.agent
+        assert (cfg.runs, cfg.episodes, cfg.seed, cfg.chunk_episodes) == (
+            tuned.runs, tuned.episodes, tuned.seed, tuned.chunk_episodes)
+    assert presets.get_preset("dqn", "CartPole-v0", "tuned").loss == "mse"

@@ -32,8 +32,9 @@ def test_reinforce_study_learns_cartpole():
 
 
 def test_dqn_tuned_learns_cartpole():
-    # measured (seed 0): last-30 means 200.0, 200.0 with the tuned preset of docs/tuning.md (89.4, 113.9
-    # with its lr decay over 60000 updates in place of 40000; 108.3, 126.5 with gymlab 0.3.0's tuned preset)
+    # measured (seed 0): last-30 means 199.2, 200.0 with the tuned preset of docs/tuning.md (200.0, 200.0 with
+    # its Huber loss in place of the squared error; 89.4, 113.9 with the Huber loss and the lr decay over 60000
+    # updates in place of 40000; 108.3, 126.5 with gymlab 0.3.0's tuned preset)
     lengths = _train("dqn", "tuned", runs=2, episodes=150)
     late = lengths[:, -30:].mean(axis=1)  # episodes 121-150
     assert late.mean() > 60, late

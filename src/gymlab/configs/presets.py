@@ -155,11 +155,13 @@ _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        {"lr": 0.00117622, "gamma": 0.98673, "tau": 0.0157321, "eps_decay": 0.997763, "eps_end": 0.00210801,
         "grad_clip_max": 44.2411, "lr_decay_updates": 40000, "hidden": (128, 128)},
-       "`gymlab train dqn CartPole-v0 --preset tuned --runs 20 --seed 3030`: 17/20 runs solve (a 100-episode "
-       "mean >= 195) and end so, in 170 episodes (median of the solved and unsolved; the study preset: 0/20); "
-       "converged 183.41 +- 41.51, 95% CI [155.64, 195.54]; the decay over 40000 updates (the search's "
-       "60000 gave 15/20 with --seed 2026, 40000 18/20 with the same keys) was chosen on --seed 2026 and "
-       "confirmed on 3030: the goal of 19/20 is not met")
+       "`gymlab train dqn CartPole-v0 --preset tuned --runs 20 --seed 1111`: 19/20 runs solve (a 100-episode "
+       "mean >= 195), 18/20 end so, in 189.5 episodes (median of the solved and unsolved; quartiles 174-210.5; "
+       "the study preset: 0/20); converged 198.06 +- 5.51, 95% CI [194.06, 199.82]; the squared-error loss "
+       "was chosen on --seed 9090 (19/20; the Huber loss 14/20) and confirmed on 1111 and 3030 (19/20; the Huber "
+       "loss 17/20); the decay over 40000 updates (the search's 60000 gave 15/20 "
+       "with --seed 2026, 40000 18/20 with the same keys) was chosen on --seed 2026",
+       then=("dqn-CartPole-v0-loss", {"loss": "mse"}))
 
 
 def _load_plugins() -> None:
