@@ -158,8 +158,8 @@ _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        "`gymlab train dqn CartPole-v0 --preset tuned --runs 20 --seed 1111`: 19/20 runs solve (a 100-episode "
        "mean >= 195), 18/20 end so, in 189.5 episodes (median of the solved and unsolved; quartiles 174-210.5; "
        "the study preset: 0/20); converged 198.06 +- 5.51, 95% CI [194.06, 199.82]; the squared-error loss "
-       "was chosen on --seed 9090 (19/20; the Huber loss 14/20) and confirmed on 1111 and 3030 (19/20; the Huber "
-       "loss 17/20); the decay over 40000 updates (the search's 60000 gave 15/20 "
+       "was chosen on --seed 9090 (19/20; the Huber loss 14/20) and confirmed on 1111, 3030 (19/20; the Huber "
+       "loss 17/20) and 7070 (19/20); the decay over 40000 updates (the search's 60000 gave 15/20 "
        "with --seed 2026, 40000 18/20 with the same keys) was chosen on --seed 2026",
        then=("dqn-CartPole-v0-loss", {"loss": "mse"}))
 
