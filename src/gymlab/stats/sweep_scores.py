@@ -66,15 +66,16 @@ def cell_scores(rows: pd.DataFrame, seed: int = stats.BOOTSTRAP_SEED, cis: bool 
     """The scores of one cell's rows (see the module docstring); without `cis`, no bootstrap CIs (NaN):
     what ranking alone needs, in a fraction of the time."""
     x = rows["converged_mean"].to_numpy(dtype=float)
-    mean = stats.mean_std_ci(x, seed=seed) if cis else {"mean": float(x.mean()) if x.size else math.nan,
-                                                          "ci_low": math.nan, "ci_high": math.nan}
+
+    def ci(statistic, normal: str) -> list[float]:
+        return list(stats.bootstrap_ci(x, seed=seed, statistic=statistic, normal=normal)) if cis else [math.nan] * 2
+
     return {
         "runs": int(x.size),
         "iqm": float(stats.iqm(x)) if x.size else math.nan,
-        "iqm_ci": list(stats.bootstrap_ci(x, seed=seed, statistic=stats.iqm, normal="scipy")) if cis
-        else [math.nan, math.nan],
-        "mean": mean["mean"],
-        "mean_ci": [mean["ci_low"], mean["ci_high"]],
+        "iqm_ci": ci(stats.iqm, "scipy"),
+        "mean": float(x.mean()) if x.size else math.nan,
+        "mean_ci": ci(np.mean, "stdlib"),  # mean_std_ci's interval
         "mean_all": float(rows["mean_all"].mean()),
         "frac_unsolved": float(1 - rows["solved"].mean()),
         "frac_nonfinite": float(1 - rows["finite"].mean()),

@@ -23,6 +23,7 @@ from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
 from gymlab.agents.core.trainer import Trainer
 
+RUNS_AXIS = PartitionSpec("runs")  # every batched array is split over the mesh's one axis, by run
 VMAP_GROUP = 5  # runs per vmap: 20 runs fill 2 groups per device on 2 devices with no padding
 
 
@@ -38,7 +39,7 @@ class BatchedTrainer:
         self.mesh = Mesh(np.array(self.devices), ("runs",))
         # every chunk's input is put in this one layout: jit compiles anew for each layout it is given, and
         # init's replicated carries, a chunk's sharded outputs and a checkpoint's host arrays are three
-        self._runs_layout = NamedSharding(self.mesh, PartitionSpec("runs"))
+        self._runs_layout = NamedSharding(self.mesh, RUNS_AXIS)
         if self.batch_mode == "vmap":  # one group's program for every group: see `init`
             self._init_group = jax.jit(jax.vmap(trainer._init))
         else:
@@ -57,8 +58,7 @@ class BatchedTrainer:
         return map_groups(lambda a: fn(*a), args)
 
     def _sharded(self, fn):
-        spec = PartitionSpec("runs")
-        return jax.jit(jax.shard_map(fn, mesh=self.mesh, in_specs=spec, out_specs=spec, check_vma=False))
+        return jax.jit(jax.shard_map(fn, mesh=self.mesh, in_specs=RUNS_AXIS, out_specs=RUNS_AXIS, check_vma=False))
 
     def _padded_size(self, runs: int) -> int:
         per_device = -(-runs // len(self.devices))
@@ -82,9 +82,9 @@ class BatchedTrainer:
         device held.
         """
         keys = jnp.asarray(keys)
-        if self.batch_mode != "vmap" and self._blocked(keys):  # (vmap groups share one program already)
-            return self._by_blocks(self.init, keys)
         if self.batch_mode != "vmap":
+            if self._blocked(keys):  # (vmap groups share one program already)
+                return self._by_blocks(self.init, keys)
             padded, runs = self._pad(keys)
             return _unpad(self._init(padded), runs)
         runs = keys.shape[0]
