@@ -29,13 +29,12 @@ def peaks(folder: Path, window: int) -> tuple[float, list[tuple[int, bool, float
         raise SystemExit(f"{folder}: a {r.algo} folder; value_mean is DQN's Q estimate")
     gamma = float(r.config["agent"]["gamma"])
     bound = math.inf if gamma == 1 else 1 / (1 - gamma)
-    solved = stats.summarize(r)["per_run"]["episodes_to_solve"]
+    solved = stats.episodes_to_solve(r.records, r.env_spec).notna()  # indexed by run
     rows = []
     for run, records in r.records.groupby("run", sort=True):
         q = records.sort_values("episode")["value_mean"].to_numpy(float)
         peak = np.convolve(q, np.ones(window) / window, "valid").max() if q.size >= window else q.mean()
-        done = solved[int(run)]
-        rows.append((int(run), done is not None and not math.isnan(done), float(peak / bound)))
+        rows.append((int(run), bool(solved[run]), float(peak / bound) if gamma < 1 else math.nan))
     return bound, rows
 
 
