@@ -20,7 +20,7 @@ import numpy as np  # noqa: E402
 
 from gymlab import agents  # noqa: E402
 from gymlab.agents.host import trainers as hostloop  # noqa: E402
-from gymlab.configs import algorithms as backend  # noqa: E402
+from gymlab.configs import algorithms  # noqa: E402
 
 
 def steps_per_second(batch, keys, episodes: int) -> tuple[float, float]:
@@ -40,9 +40,9 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=20)
     args = ap.parse_args()
     module = agents.get(args.algo)
-    cfg = module.Config(**backend.get_preset(args.algo, args.env, None)[1])
-    keys = backend.run_keys(0, args.runs)
-    compiled = backend.batched(module.make_trainer(cfg, args.env))
+    cfg = module.Config(**algorithms.get_preset(args.algo, args.env, None)[1])
+    keys = algorithms.run_keys(0, args.runs)
+    compiled = algorithms.batched(module.make_trainer(cfg, args.env))
     host = hostloop.make_trainer(cfg, f"gymnasium:{args.env}").batched()
     c_rate, c_s = steps_per_second(compiled, keys, args.episodes)
     h_rate, h_s = steps_per_second(host, keys, args.episodes)

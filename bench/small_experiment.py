@@ -67,12 +67,12 @@ def training_seconds(reps: int, runs: int, episodes: int) -> tuple[float, int]:
     import jax
     import numpy as np
 
-    from gymlab.configs import algorithms as backend
+    from gymlab.configs import algorithms
     from gymlab.configs import experiment as config
 
     exp = config.resolve_config("dqn", "CartPole-v0", overrides=[("runs", str(runs)), ("episodes", str(episodes))])
-    batch = backend.batched(backend.get_algo("dqn").make_trainer(exp.agent, "CartPole-v0"))
-    keys = backend.run_keys(exp.seed, exp.runs)
+    batch = algorithms.batched(algorithms.get_algo("dqn").make_trainer(exp.agent, "CartPole-v0"))
+    keys = algorithms.run_keys(exp.seed, exp.runs)
     chunk = exp.chunk_episodes
     sizes = [chunk] * (episodes // chunk) + ([episodes % chunk] if episodes % chunk else [])
 

@@ -8,7 +8,7 @@ import pytest
 
 from gymlab import agents
 from gymlab.agents.core import keys
-from gymlab.configs import algorithms as backend
+from gymlab.configs import algorithms
 
 SEEDS = [0, 1, 7, 12345, 2**31 - 1, 2**31, 2**32 - 1, 2**32, 2**40 + 5, 2**63 - 1]
 
@@ -24,9 +24,9 @@ def test_numpy_run_keys_equal_jax_fold_in(x64):
 
 
 def test_backend_run_keys_are_the_agents_run_keys():
-    got = np.asarray(backend.run_keys(3, 20))
+    got = np.asarray(algorithms.run_keys(3, 20))
     assert np.array_equal(got, np.stack([np.asarray(agents.run_key(3, i)) for i in range(20)]))
-    assert np.array_equal(np.asarray(backend.run_keys(3, [5, 2])), got[[5, 2]])
+    assert np.array_equal(np.asarray(algorithms.run_keys(3, [5, 2])), got[[5, 2]])
     assert len({tuple(k) for k in got}) == 20
 
 

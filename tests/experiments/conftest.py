@@ -11,7 +11,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 import fake_algo  # noqa: E402
 
-from gymlab.configs import algorithms as backend  # noqa: E402
+from gymlab.configs import algorithms  # noqa: E402
 
 
 class FakeWiring:
@@ -26,7 +26,7 @@ class FakeWiring:
 def fake(monkeypatch) -> FakeWiring:
     """Algorithm "fake" resolves to tests/experiments/fake_algo.py (real algorithms still work)."""
     wiring = FakeWiring()
-    real_get, real_batched, real_preset = backend.get_algo, backend.batched, backend.get_preset
+    real_get, real_batched, real_preset = algorithms.get_algo, algorithms.batched, algorithms.get_preset
 
     def batched(trainer):
         if not isinstance(trainer, fake_algo.Trainer):
@@ -45,9 +45,9 @@ def fake(monkeypatch) -> FakeWiring:
             return "fast", {"lr": 0.5, "episodes": 8}
         raise ValueError(f"unknown preset {name!r} for fake on {env}")
 
-    monkeypatch.setattr(backend, "get_algo", lambda name: fake_algo if name == "fake" else real_get(name))
-    monkeypatch.setattr(backend, "batched", batched)
-    monkeypatch.setattr(backend, "get_preset", preset)
+    monkeypatch.setattr(algorithms, "get_algo", lambda name: fake_algo if name == "fake" else real_get(name))
+    monkeypatch.setattr(algorithms, "batched", batched)
+    monkeypatch.setattr(algorithms, "get_preset", preset)
     return wiring
 
 

@@ -21,7 +21,7 @@ from gymlab import _jax_setup
 _jax_setup.configure()
 
 from gymlab import cli  # noqa: E402
-from gymlab.configs import algorithms as backend  # noqa: E402
+from gymlab.configs import algorithms  # noqa: E402
 from gymlab.store import files as _io
 
 MODE = os.environ.get("GYMLAB_TEST_MODE", "")
@@ -36,7 +36,7 @@ def wait_for_the_gate(chunks: list) -> None:
 if MODE == "gated":
     from gymlab.backends import ray_backend  # imports no Ray itself
 
-    real_batched, real_advance = backend.batched, ray_backend._RaySession.advance
+    real_batched, real_advance = algorithms.batched, ray_backend._RaySession.advance
     chunks, ray_chunks = [], []
 
     def gated_batched(trainer):
@@ -57,7 +57,7 @@ if MODE == "gated":
         wait_for_the_gate(ray_chunks)
         return real_advance(self, carries, n)
 
-    backend.batched = gated_batched
+    algorithms.batched = gated_batched
     ray_backend._RaySession.advance = gated_advance
 
 elif MODE == "die-in-save":

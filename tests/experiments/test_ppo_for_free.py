@@ -101,13 +101,13 @@ def test_continuing_a_folder_equals_the_larger_budget_from_the_start(reference, 
 def test_a_sweep_over_lr_is_one_compiled_program_and_a_cell_equals_train(tmp_path, monkeypatch):
     """As tests/sweep: two lr values are one compile group, one trainer, one chunk program; each cell
     is bit for bit `gymlab train` with its lr."""
-    from gymlab.configs import algorithms as backend
+    from gymlab.configs import algorithms
     from gymlab.sweeps import run as sweep
     from gymlab.sweeps import spec as sweep_spec
 
     values = ["1e-3", "3e-4"]
-    made_batched, real_batched = [], backend.batched
-    monkeypatch.setattr(backend, "batched", lambda t: made_batched.append(real_batched(t)) or made_batched[-1])
+    made_batched, real_batched = [], algorithms.batched
+    monkeypatch.setattr(algorithms, "batched", lambda t: made_batched.append(real_batched(t)) or made_batched[-1])
     sets = parse_set(SETS) + [("runs", str(RUNS)), ("episodes", "4")]
     out = tmp_path / "sweep"
     made = sweep.run_sweep("ppo", ENV, out, grid={"lr": values}, overrides=sets, progress=False, quiet=True)
@@ -118,7 +118,7 @@ def test_a_sweep_over_lr_is_one_compiled_program_and_a_cell_equals_train(tmp_pat
     group = files.load_yaml_config(out / "groups" / "search-g0" / "config.yaml")
     assert group["runs"] == 2 * RUNS and len(group["hp"]["lr"]) == 2
     assert len(made_batched) == 1 and list(made_batched[0]._runs) == [2]  # one program: chunks of 2 episodes
-    monkeypatch.setattr(backend, "batched", real_batched)
+    monkeypatch.setattr(algorithms, "batched", real_batched)
     for value in values:
         cfg = resolve_config("ppo", ENV, overrides=sets + [("lr", value)])
         run(cfg, tmp_path / value)

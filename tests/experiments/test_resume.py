@@ -94,7 +94,7 @@ def test_killed_while_saving_a_checkpoint_then_resumed(reference, tmp_path):
 
 def test_uneven_runs_over_devices_resume_bit_identical(tmp_path, monkeypatch):
     """3 runs on 2 host devices (BatchedTrainer pads): a resumed run still equals an uninterrupted one."""
-    from gymlab.configs import algorithms as backend
+    from gymlab.configs import algorithms
     from gymlab.configs.experiment import resolve_config
     from gymlab.errors import TrainingInterrupted
     from gymlab.experiments.runner import run_experiment
@@ -102,7 +102,7 @@ def test_uneven_runs_over_devices_resume_bit_identical(tmp_path, monkeypatch):
     config = resolve_config("reinforce", "CartPole-v0",
                             overrides=[("runs", "3"), ("episodes", "6"), ("chunk_episodes", "2")])
     run_experiment(config, tmp_path / "reference", progress=False, quiet=True)
-    real_batched, calls = backend.batched, []
+    real_batched, calls = algorithms.batched, []
 
     def interrupting(trainer):
         batch = real_batched(trainer)
@@ -117,7 +117,7 @@ def test_uneven_runs_over_devices_resume_bit_identical(tmp_path, monkeypatch):
         batch.run_episodes = run_or_stop
         return batch
 
-    monkeypatch.setattr(backend, "batched", interrupting)
+    monkeypatch.setattr(algorithms, "batched", interrupting)
     with pytest.raises(TrainingInterrupted):
         run_experiment(config, tmp_path / "resumed", progress=False, quiet=True)
     run_experiment(config, tmp_path / "resumed", progress=False, quiet=True)

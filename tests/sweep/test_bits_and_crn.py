@@ -54,9 +54,9 @@ def test_every_cell_uses_the_same_run_keys(swept):
 
 def test_rerun_of_a_complete_sweep_trains_nothing_and_gives_the_same_table(swept, monkeypatch):
     algo, key, values, sets, out, made = swept
-    from gymlab.configs import algorithms as backend
+    from gymlab.configs import algorithms
 
-    monkeypatch.setattr(backend, "batched", lambda t: pytest.fail("trained again"))
+    monkeypatch.setattr(algorithms, "batched", lambda t: pytest.fail("trained again"))
     again = sweep.run_sweep(algo, "CartPole-v0", out, grid={key: values}, overrides=sets, progress=False, quiet=True)
     assert again["rows"].equals(made["rows"]) and again["ranking"] == made["ranking"]
 
@@ -67,14 +67,14 @@ def test_other_values_of_a_group_lower_to_the_same_program():
 
     from gymlab.agents.core import batch
     from gymlab.agents.dqn import loop as dqn
-    from gymlab.configs import algorithms as backend
+    from gymlab.configs import algorithms
 
     texts = []
     for lr, gamma in ((1e-3, 0.99), (3.7e-4, 0.5)):
         trainer = dqn.make_trainer(dqn.Config(lr=lr, gamma=gamma, hidden=(8,), batch_size=8, memory_size=64),
                                    "CartPole-v0")
         bt = batch.BatchedTrainer(trainer)
-        carries = bt.init(backend.run_keys(0, 2))
+        carries = bt.init(algorithms.run_keys(0, 2))
         bt.run_episodes(carries, 1)  # builds the jitted chunk
         texts.append(bt._runs[1].lower(carries).as_text())
         assert "3.7e-04" not in texts[-1] and "3.700000e-04" not in texts[-1]

@@ -91,9 +91,9 @@ def test_confirm_after_halving_reruns_the_cells_that_reached_the_full_budget(swe
 
 def test_rerun_trains_nothing_and_gives_the_same_table(swept, monkeypatch):
     algo, _, out, made = swept
-    from gymlab.configs import algorithms as backend
+    from gymlab.configs import algorithms
 
-    monkeypatch.setattr(backend, "batched", lambda t: pytest.fail("trained again"))
+    monkeypatch.setattr(algorithms, "batched", lambda t: pytest.fail("trained again"))
     again, _ = halved(algo, out, confirm=2)
     assert again["rows"].equals(made["rows"]) and again["ranking"] == made["ranking"]
 

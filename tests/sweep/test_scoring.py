@@ -72,7 +72,7 @@ def test_run_rows_from_records():
 
 @pytest.mark.slow
 def test_confirm_runs_use_keys_disjoint_from_the_search_keys(tmp_path):
-    from gymlab.configs import algorithms as backend
+    from gymlab.configs import algorithms
     from gymlab.configs.experiment import parse_set
     from gymlab.store import results
     from gymlab.sweeps import run as sweep
@@ -83,8 +83,8 @@ def test_confirm_runs_use_keys_disjoint_from_the_search_keys(tmp_path):
     spec, rows = made["spec"], made["rows"]
     conf = results.load(tmp_path / "s" / "confirm" / "lr_policy=0.001").config
     assert conf["seed"] == sweep.confirm_seed(spec) != spec["seed"]
-    search_keys = {tuple(k) for k in np.asarray(backend.run_keys(spec["seed"], spec["runs"]))}
-    confirm_keys = {tuple(k) for k in np.asarray(backend.run_keys(conf["seed"], conf["runs"]))}
+    search_keys = {tuple(k) for k in np.asarray(algorithms.run_keys(spec["seed"], spec["runs"]))}
+    confirm_keys = {tuple(k) for k in np.asarray(algorithms.run_keys(conf["seed"], conf["runs"]))}
     assert not search_keys & confirm_keys
     assert set(rows["phase"]) == {"search", "confirm"} and len(rows) == 8
     assert made["ranking"]["confirm"]["confirmed_best"] in {"lr_policy=0.001", "lr_policy=0.003"}

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from gymlab.configs import algorithms as backend
+from gymlab.configs import algorithms
 from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError
 from gymlab.store import results
@@ -27,7 +27,7 @@ def load_policy(path: str | Path) -> tuple[Any, list[Any], dict]:
     config = res.config
     try:
         typed = ExperimentConfig.from_dict(config)
-        trainer = backend.get_algo(typed.algo).make_trainer(typed.agent, typed.env)
+        trainer = algorithms.get_algo(typed.algo).make_trainer(typed.agent, typed.env)
     except (KeyError, TypeError) as e:
         raise ExperimentError(f"{path}/config.yaml is not a complete experiment config ({e})") from None
     template = jax.eval_shape(lambda k: trainer.policy_params(trainer.init(k)), jax.random.PRNGKey(0))
@@ -49,7 +49,7 @@ def episode_fn(trainer: Any, env_id: str):
     import jax
     import jax.numpy as jnp
 
-    env, env_params = backend.make_env(env_id)
+    env, env_params = algorithms.make_env(env_id)
     steps = int(env_params.max_steps_in_episode)
 
     def episode(params, key):
@@ -78,7 +78,7 @@ def evaluate(path: str | Path, episodes: int = 100, seed: int = 0) -> pd.DataFra
     if episodes < 1:
         raise ValueError(f"episodes must be >= 1, got {episodes}")
     trainer, params, config = load_policy(path)
-    if backend.is_host_loop(trainer):  # gymnasium:<id>: a real Gymnasium env
+    if algorithms.is_host_loop(trainer):  # gymnasium:<id>: a real Gymnasium env
         from gymlab.evaluation import host_eval
 
         lengths, returns = host_eval.lengths_returns(trainer, params, episodes, seed)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from gymlab.configs import algorithms as backend
+from gymlab.configs import algorithms
 from gymlab.errors import ExperimentError, first_line
 from gymlab.store import files as _io
 
@@ -42,7 +42,7 @@ def render(path: str | Path, out_file: str | Path, run: int = 0, seed: int = 0, 
 
     policy = trainer, params, config = load_policy(path)
     env_id = config["env"]
-    if backend.is_host_loop(trainer):  # gymnasium:<id>: the Gymnasium env's own rgb_array frames
+    if algorithms.is_host_loop(trainer):  # gymnasium:<id>: the Gymnasium env's own rgb_array frames
         from gymlab.evaluation import host_eval
 
         check_run(run, params)

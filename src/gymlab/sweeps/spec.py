@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from gymlab.configs import algorithms as backend
+from gymlab.configs import algorithms
 from gymlab.configs import experiment as config_mod
 from gymlab.configs.experiment import ExperimentConfig, compile_group
 from gymlab.errors import ExperimentError
@@ -120,7 +120,7 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
     """The resolved sweep spec (what DIR/sweep.yaml holds; docs/architecture.md), every cell checked."""
     base = config_mod.resolve_config(req.algo, req.env, preset=req.preset, config_file=req.config_file,
                                      overrides=req.overrides)
-    hints = typing.get_type_hints(backend.get_algo(req.algo).Config)
+    hints = typing.get_type_hints(algorithms.get_algo(req.algo).Config)
     if req.grid and (req.random or req.space):
         raise ExperimentError("give either --grid or --random with --space, not both")
     ties: list[list[str]] = []
