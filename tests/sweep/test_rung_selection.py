@@ -121,3 +121,13 @@ def test_rank_by_mean_counts_the_runs_that_iqm_sets_aside():
 def test_an_unknown_rank_by_is_refused(capsys, tmp_path):
     assert_refused(["sweep", "reinforce", "CartPole-v0", "--grid", "lr_policy=1e-3,2e-3", "--rank-by", "median",
                     "--quiet"], "--rank-by takes iqm or mean", capsys, tmp_path / "out")
+
+
+@pytest.mark.parametrize("higher_is_better", [True, False])
+def test_a_cell_without_a_score_ranks_last_in_either_direction(higher_is_better):
+    scored = rows({"good": [100, 110], "bad": [150, 160]}, 0)  # "empty" has no rows: NaN scores
+    cells = [{"name": n, "values": {}} for n in ("empty", "good", "bad")]
+    ranked = [s["cell"] for s in sweep_scores.rank_cells(scored, cells, higher_is_better, cis=False)]
+    assert ranked == (["bad", "good", "empty"] if higher_is_better else ["good", "bad", "empty"])
+    table = sweep_scores.format_ranking({"cells": sweep_scores.rank_cells(scored, cells, True, cis=False)})
+    assert "[nan, nan]" in table and "inf" not in table  # a missing CI is shown as missing

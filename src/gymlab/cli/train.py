@@ -99,16 +99,17 @@ def result_rows(summary: dict[str, Any]) -> dict[str, str]:
     pct = f"{100 * conv['confidence']:.0f}%" if conv.get("confidence") is not None else "95%"
     median = solve.get("median")
     to_solve = "never (no run solved)" if median is None else (
-        f"median {_num(median, 0)} [IQR {_num(solve.get('q25'), 0)}, {_num(solve.get('q75'), 0)}]")
+        f"median {_decimals(median, 0)} [IQR {_decimals(solve.get('q25'), 0)}, {_decimals(solve.get('q75'), 0)}]")
     return {
-        f"converged length (mean of the last {window} episodes)": f"{_num(conv.get('mean'))} ± {_num(conv.get('std'))}",
-        f"{pct} CI of the mean (bootstrap)": f"[{_num(conv.get('ci_low'))}, {_num(conv.get('ci_high'))}]",
+        f"converged length (mean of the last {window} episodes)":
+            f"{_decimals(conv.get('mean'))} ± {_decimals(conv.get('std'))}",
+        f"{pct} CI of the mean (bootstrap)": f"[{_decimals(conv.get('ci_low'))}, {_decimals(conv.get('ci_high'))}]",
         "runs solved": f"{solve.get('n_solved', 0)}/{solve.get('n_runs', summary.get('runs', 0))}",
         "episodes to solve": to_solve,
     }
 
 
-def _num(value: Any, digits: int = 2) -> str:
+def _decimals(value: Any, digits: int = 2) -> str:
     """A number with `digits` decimals; n/a for null (NaN) and inf as such."""
     if value is None:
         return "n/a"

@@ -96,7 +96,7 @@ class ExperimentConfig:
         """The mapping config.yaml holds (tuples as lists; `cells`/`hp` only for a sweep's compile group)."""
         out = {"algo": self.algo, "env": self.env, "preset": self.preset, "runs": self.runs,
                "episodes": self.episodes, "seed": self.seed, "chunk_episodes": self.chunk_episodes,
-               "agent": _plain(dataclasses.asdict(self.agent))}
+               "agent": tuples_as_lists(dataclasses.asdict(self.agent))}
         if self.cells:
             out["cells"] = list(self.cells)
         if self.hp is not None:
@@ -208,7 +208,8 @@ def parse_set(items: list[str]) -> list[tuple[str, str]]:
 def config_differences(saved: dict[str, Any], new: dict[str, Any]) -> list[str]:
     """Dotted keys whose values differ between two resolved configs (agent fields as agent.<name>)."""
     flat_a, flat_b = dict(_flatten_layer(saved)), dict(_flatten_layer(new))
-    return sorted(k for k in flat_a.keys() | flat_b.keys() if _plain(flat_a.get(k)) != _plain(flat_b.get(k)))
+    return sorted(k for k in flat_a.keys() | flat_b.keys()
+                  if tuples_as_lists(flat_a.get(k)) != tuples_as_lists(flat_b.get(k)))
 
 
 def _check_identity(values: dict[str, Any], algo: str, env: str, path: Any) -> dict[str, Any]:
@@ -333,10 +334,10 @@ def to_int(key: str, value: Any) -> int:
     return int(number)
 
 
-def _plain(obj: Any) -> Any:
+def tuples_as_lists(obj: Any) -> Any:
     """Tuples as lists, recursively (what YAML round-trips to)."""
     if isinstance(obj, dict):
-        return {k: _plain(v) for k, v in obj.items()}
+        return {k: tuples_as_lists(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
+        return [tuples_as_lists(v) for v in obj]
     return obj

@@ -78,7 +78,7 @@ def _choice(sweep: Sweep, ranking: Ranking) -> str:
     chosen = str(c["confirmed_best"])
     runs = next((e["runs"] for e in c["cells"] if str(e.get("cell")) == chosen), None)
     text = (f"Confirmed best (top cells re-run on fresh run keys disjoint from the search's; scores from "
-            f"{ranking.source}): {chosen}, IQM {_with_ci(_num(c['iqm']), *_ci(c['iqm_ci']))}"
+            f"{ranking.source}): {chosen}, IQM {_with_ci(_json_float(c['iqm']), *_ci(c['iqm_ci']))}"
             + (f" over {runs} runs" if runs else "") + ".")
     if c["runner_up"] is not None and c["prob_improvement"] is not None:
         low, high = _ci(c["prob_improvement_ci"])
@@ -92,14 +92,14 @@ def _choice(sweep: Sweep, ranking: Ranking) -> str:
     return text
 
 
-def _num(value: float | None) -> float:
+def _json_float(value: float | None) -> float:
     """A number of ranking.json (None: NaN)."""
     return math.nan if value is None else float(value)
 
 
 def _ci(pair: list | None) -> tuple[float, float]:
     """A [low, high] of ranking.json (None: NaN)."""
-    return (math.nan, math.nan) if pair is None else (_num(pair[0]), _num(pair[1]))
+    return (math.nan, math.nan) if pair is None else (_json_float(pair[0]), _json_float(pair[1]))
 
 
 def _preset_rank(sweep: Sweep, ranking: Ranking) -> str:

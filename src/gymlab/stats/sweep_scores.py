@@ -94,16 +94,16 @@ def rank_cells(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better
     sign = 1.0 if higher_is_better else -1.0
     # ties (CartPole's many cells at 200) go to the faster learner: mean length over all episodes
     other = "mean" if by == "iqm" else "iqm"
-    scored.sort(key=lambda s: (-sign * _num(s[by]), -sign * _num(s[other]), -sign * _num(s["mean_all"]),
-                               s["cell"]))
+    scored.sort(key=lambda s: (_best_first(s[by], sign), _best_first(s[other], sign),
+                               _best_first(s["mean_all"], sign), s["cell"]))
     for rank, s in enumerate(scored, start=1):
         s["rank"] = rank
     return scored
 
 
-def _num(x: float) -> float:
-    """NaN sorts last in either direction."""
-    return -math.inf if math.isnan(x) else x
+def _best_first(x: float, sign: float) -> float:
+    """An ascending sort key of score `x` (`sign` 1: higher is better, -1: lower is); NaN sorts last."""
+    return math.inf if math.isnan(x) else -sign * x
 
 
 def confirmation(rows: pd.DataFrame, cells: list[dict[str, Any]], higher_is_better: bool,
@@ -200,7 +200,7 @@ def format_ranking(ranking: dict[str, Any]) -> str:
     lines = [f"{'rank':>4}  {'cell':<32} {'IQM':>8} {'95% CI':>19} {'mean':>8} {'mean all':>8} "
              f"{'unsolved':>8} {'nonfinite':>9}" + (f" {'episodes':>8}" if halving else "")]
     for s in ranking["cells"]:
-        ci = "[{:.1f}, {:.1f}]".format(*[_num(v) for v in s["iqm_ci"]])
+        ci = "[{:.1f}, {:.1f}]".format(*s["iqm_ci"])
         lines.append(f"{s['rank']:>4}  {s['cell']:<32} {s['iqm']:>8.1f} {ci:>19} {s['mean']:>8.1f} "
                      f"{s['mean_all']:>8.1f} {s['frac_unsolved']:>8.0%} {s['frac_nonfinite']:>9.0%}"
                      + (f" {s['episodes']:>8}" if halving else ""))
@@ -212,7 +212,7 @@ def format_ranking(ranking: dict[str, Any]) -> str:
     if conf:
         lo, hi = conf["iqm_ci"]
         lines.append(f"confirmed best on fresh runs: {conf['confirmed_best']} IQM {conf['iqm']:.1f} "
-                     f"[{_num(lo):.1f}, {_num(hi):.1f}]")
+                     f"[{lo:.1f}, {hi:.1f}]")
         if conf["runner_up"] is not None:
             plo, phi = conf["prob_improvement_ci"]
             lines.append(f"P(improvement over {conf['runner_up']}) = {conf['prob_improvement']:.2f} "

@@ -153,7 +153,7 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
     if halving and req.confirm > halving["survivors"][-1]:
         raise ExperimentError(f"--confirm must be at most the {halving['survivors'][-1]} cells that reach the "
                               f"last rung, got {req.confirm}")
-    cells = [{"name": cell_name(values, ties), "values": _plain(values)} for values in combos]
+    cells = [{"name": cell_name(values, ties), "values": config_mod.tuples_as_lists(values)} for values in combos]
     for cell in cells:  # every cell resolved (and so validated) now, before anything runs
         cell_config(base, cell["values"])
     return {"algo": req.algo, "env": req.env, "preset": base.preset, "runs": base.runs,
@@ -331,7 +331,3 @@ def _sample(space: dict[str, tuple], n: int, seed: int) -> list[dict[str, Any]]:
             seen.add(name)
             combos.append(values)
     return combos
-
-
-def _plain(values: dict[str, Any]) -> dict[str, Any]:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}

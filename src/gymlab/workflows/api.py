@@ -135,7 +135,7 @@ def train(
 
     _configure_jax(numerics)  # before resolving the config imports the agents, and so JAX
     values = {"runs": runs, "seed": seed} | ({"episodes": episodes} if episodes is not None else {})
-    pairs = [(key, _plain(value)) for key, value in (overrides | values).items()]
+    pairs = [(key, _from_numpy(value)) for key, value in (overrides | values).items()]
     with user_errors():
         exp_config = resolve_config(algo, env, preset=preset, overrides=pairs)
         folder = Path(out) if out is not None else _new_folder(algo, env)
@@ -261,8 +261,8 @@ def sweep(
                 raise GymlabError(f"{name} must be a whole number >= 0, got {value!r}")
         resolved = sweep_mod.resolve(
             algo, env, grid=_sweep_grid(grid), random=random, space=_sweep_space(space), preset=preset,
-            overrides=[(key, _plain(value)) for key, value in overrides.items()],
-            runs=_plain(runs), episodes=_plain(episodes), seed=_plain(seed), confirm=confirm, yes=yes,
+            overrides=[(key, _from_numpy(value)) for key, value in overrides.items()],
+            runs=_from_numpy(runs), episodes=_from_numpy(episodes), seed=_from_numpy(seed), confirm=confirm, yes=yes,
             halving=halving, rungs=rungs, rank_by=rank_by)
         folder = Path(out) if out is not None else _new_folder(f"sweep-{algo}", env)
         with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet,
@@ -280,7 +280,7 @@ def _sweep_grid(grid: Mapping[Any, Any] | None) -> dict[str, list[Any]]:
             raise GymlabError(f"grid: a key is a name or a tuple of names, got {key!r}")
         if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
             raise GymlabError(f"grid {name}: expects a list of values, got {values!r}")
-        out[name] = [_plain(v) for v in values]
+        out[name] = [_from_numpy(v) for v in values]
     return out
 
 
@@ -303,7 +303,7 @@ def _sweep_space(space: Mapping[str, Any] | None) -> dict[str, str]:
 
 def _cli_text(value: Any) -> str:
     """A Python value as the command line writes it in a sweep (a tuple's items joined with x)."""
-    value = _plain(value)
+    value = _from_numpy(value)
     if isinstance(value, bool):
         return str(value).lower()
     if isinstance(value, (tuple, list)):
@@ -358,7 +358,7 @@ def _configure_jax(numerics: str | None = None) -> None:
     _jax_setup.configure(numerics=numerics)
 
 
-def _plain(value: Any) -> Any:
+def _from_numpy(value: Any) -> Any:
     """NumPy scalars and arrays as Python numbers and lists (what the config's coercion takes)."""
     if hasattr(value, "tolist") and not isinstance(value, (str, bytes)):
         return value.tolist()
