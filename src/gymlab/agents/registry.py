@@ -1,6 +1,6 @@
 """The algorithms by name, and the one place that routes `gymnasium:<id>` envs to the host loop.
 
-Routing lives here, above `dqn`, `reinforce` and `hostloop`, so none of them imports a module that
+Routing lives here, above the algorithms' packages and `host`, so none of them imports a module that
 imports it back. Only `make_trainer` / `make_train` import JAX; `get(name).Config` does not.
 """
 
@@ -52,9 +52,9 @@ class Algorithm:
 
         self.check_env(env_id)
         if is_gymnasium(env_id):
-            from gymlab.agents.host import trainers as hostloop
+            from gymlab.agents.host import trainers as host_trainers
 
-            return hostloop.make_trainer(config, env_id)
+            return host_trainers.make_trainer(config, env_id)
         return self.module.make_trainer(config, env_id)
 
     def make_train(self, config: Any, env_id: str, num_episodes: int) -> Any:

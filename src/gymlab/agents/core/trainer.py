@@ -1,4 +1,5 @@
-"""What both trainers share: the environment, the jitted entry points, make_train, the optimizers."""
+"""What every algorithm's trainer shares (DQN, REINFORCE, PPO): the environment, the jitted entry points,
+make_train, the optimizers."""
 
 from __future__ import annotations
 

@@ -68,7 +68,7 @@ class DQNTrainer(base.Trainer):
 
     def step_keys(self, key):
         """(next carry key, act key, env key, learn key) of one loop iteration, from ONE split: the
-        compiled loop and the host loop (host_dqn.py) both draw their keys here."""
+        compiled loop and the host loop (agents/host/dqn.py) both draw their keys here."""
         key, k_act, k_env, k_learn = jax.random.split(key, 4)
         return key, k_act, k_env, k_learn
 

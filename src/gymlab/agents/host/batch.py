@@ -1,6 +1,6 @@
-"""What the batched host loops (host_dqn, host_reinforce) share: Gymnasium envs per run, seeds from keys,
-carries padded to `batch.BatchedTrainer`'s device layout. Imports no trainer module, so the loops and
-`hostloop` (which makes them) import it without a circle.
+"""What the batched host loops (`dqn.DQNHostLoop`, `reinforce.ReinforceHostLoop`) share: Gymnasium envs per
+run, seeds from keys, carries padded to `core.batch.BatchedTrainer`'s device layout. Imports no trainer module,
+so the loops and `trainers` (which makes them) import it without a circle.
 """
 
 from __future__ import annotations

@@ -23,7 +23,7 @@ from gymlab.agents.host.batch import HostLoop, unpad
 
 
 class DQNHostLoop(HostLoop):
-    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a hostloop.HostDQN trainer."""
+    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a `trainers.HostDQN`."""
 
     def __init__(self, trainer: Any, devices=None):
         super().__init__(trainer, devices)

@@ -20,7 +20,7 @@ from gymlab.agents.host.batch import HostLoop, unpad
 
 
 class ReinforceHostLoop(HostLoop):
-    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a hostloop.HostReinforce trainer."""
+    """`init(keys)`, `run_episodes(carries, n)` over a leading [runs] axis for a `trainers.HostReinforce`."""
 
     def __init__(self, trainer: Any, devices=None):
         super().__init__(trainer, devices)

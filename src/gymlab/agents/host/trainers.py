@@ -5,7 +5,7 @@ together from the host, one Gymnasium env per run, while action selection and up
 and batched over runs (sharded over host devices, as `batch.BatchedTrainer`). The agent code is the
 compiled trainers' own: `HostDQN` / `HostReinforce` subclass them and only replace the environment.
 
-    trainer = hostloop.make_trainer(dqn.Config(), "gymnasium:Acrobot-v1")
+    trainer = trainers.make_trainer(dqn.Config(), "gymnasium:Acrobot-v1")
     batch = trainer.batched()                      # .init(keys), .run_episodes(carries, n)
 
 Determinism without saving the Python env: every episode starts with `env.reset(seed=...)`, the seed
