@@ -6,7 +6,7 @@ import pytest
 
 from gymlab.errors import GymlabError
 from gymlab.plots.figures import figure_plan, plot_folders
-from gymlab.store.labels import config_differences
+from gymlab.store.labels import varying_values
 from gymlab.store.results import load_all
 
 PNG_MAGIC, PDF_MAGIC = b"\x89PNG", b"%PDF"
@@ -37,8 +37,8 @@ def test_folders_of_one_algo_and_env_make_an_ablation_labelled_by_config(make_fo
     assert any(p.name == "ablation_reinforce_CartPole-v0.pdf" for p in paths)
 
 
-def test_config_differences_are_flattened_and_only_varying():
-    diffs = config_differences([{"env": "a", "agent": {"lr": 1, "h": 2}}, {"env": "a", "agent": {"lr": 3, "h": 2}}])
+def test_varying_values_are_flattened_and_only_varying():
+    diffs = varying_values([{"env": "a", "agent": {"lr": 1, "h": 2}}, {"env": "a", "agent": {"lr": 3, "h": 2}}])
     assert diffs == [{"agent.lr": 1}, {"agent.lr": 3}]
 
 

@@ -25,7 +25,7 @@ from gymlab.report.study import CONCLUSION, SOURCE, study_result
 from gymlab.report.sweep import sweep_section
 from gymlab.stats import core as stats
 from gymlab.store import results
-from gymlab.store.labels import config_differences, difference_labels, display_name
+from gymlab.store.labels import difference_labels, display_name, varying_values
 from gymlab.store.metadata import numerics_of
 from gymlab.store.results import Results
 from gymlab.store.sweep_folder import is_sweep, load_sweep
@@ -142,7 +142,7 @@ _NOT_A_VARIANT = ("runs", "seed", "chunk_episodes")
 
 def _change_label(base: Results, exp: Results) -> str:
     """"gamma=0.99, lr=0.001": what `exp`'s config changes relative to `base` (runs and seed aside)."""
-    change = config_differences([base.config, exp.config], ignore=_NOT_A_VARIANT)[1]
+    change = varying_values([base.config, exp.config], ignore=_NOT_A_VARIANT)[1]
     return ", ".join(f"{k.removeprefix('agent.')}={v}" for k, v in change.items()) or exp.path.name
 
 

@@ -26,8 +26,8 @@ def _flatten(config: dict, prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def config_differences(configs: Sequence[dict], ignore: Sequence[str] = ()) -> list[dict[str, Any]]:
-    """For each config, the (flattened) keys, except `ignore`, whose values are not the same in all."""
+def varying_values(configs: Sequence[dict], ignore: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """For each config, its values of the (flattened) keys, except `ignore`, that are not the same in all."""
     flats = [{k: v for k, v in _flatten(c).items() if k not in ignore} for c in configs]
     keys = sorted(set().union(*flats)) if flats else []
     varying = [k for k in keys if len({repr(f.get(k)) for f in flats}) > 1]
@@ -38,7 +38,7 @@ def difference_labels(results: Sequence[Any], ignore: Sequence[str] = ()) -> lis
     """Labels such as "agent.lr=0.001" from what differs between the configs of `results` (anything with
     `config` and `path`, as `store.results.Results`); the folder name otherwise."""
     folders = [r.path.name if r.path is not None else "" for r in results]
-    diffs = config_differences([r.config for r in results], ignore)
+    diffs = varying_values([r.config for r in results], ignore)
     labels = [", ".join(f"{k}={v}" for k, v in d.items()) or folder for d, folder in zip(diffs, folders)]
     if len(set(labels)) < len(labels):  # identical configs: only the folder tells them apart
         labels = [f"{lab} ({folder})" if lab != folder else lab for lab, folder in zip(labels, folders)]
