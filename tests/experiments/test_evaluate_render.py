@@ -54,6 +54,22 @@ def test_render_writes_a_gif_of_the_episode(cli, trained_dir, tmp_path):
     assert frames.ndim == 4 and frames.shape[1:] == (400, 600, 3) and len(frames) >= 2
 
 
+@pytest.mark.skipif(not HAS_RENDER, reason='render extra missing: pip install "gymlab[render]"')
+@pytest.mark.filterwarnings("ignore:os.fork:RuntimeWarning")  # reading it back starts ffmpeg under JAX
+def test_render_writes_an_mp4_that_reads_back(cli, trained_dir, tmp_path):
+    import imageio.v3 as iio
+
+    mp4 = tmp_path / "run1.mp4"
+    code, out, err = cli(["render", trained_dir, "--run", "1", "--out", mp4, "--fps", "25", "--json"])
+    assert code == 0 and err == "", err
+    frames = iio.imread(mp4, index=None, plugin="FFMPEG")
+    assert frames.shape == (json.loads(out)["frames"], 400, 600, 3)  # every frame, at its own size
+    assert frames.std() > 0  # a picture, not a blank
+    meta = iio.immeta(mp4, plugin="FFMPEG")
+    assert meta["codec"] == "h264" and meta["fps"] == 25
+    assert [p.name for p in tmp_path.iterdir()] == ["run1.mp4"]  # no temporary file left
+
+
 def test_render_errors(cli, trained_dir, tmp_path, monkeypatch):
     code, _, err = cli(["render", trained_dir, "--out", tmp_path / "x.avi"])
     assert code == 2 and "must end in .gif or .mp4" in err
@@ -65,6 +81,17 @@ def test_render_errors(cli, trained_dir, tmp_path, monkeypatch):
     code, _, err = cli(["render", trained_dir, "--out", tmp_path / "x.gif"])
     assert code == 2 and 'pip install "gymlab[render]"' in err and err.count("\n") == 1
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.skipif(not HAS_RENDER, reason='render extra missing: pip install "gymlab[render]"')
+def test_mp4_without_its_writer_is_one_line_and_the_gif_still_works(cli, trained_dir, tmp_path, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)  # imageio installed without MP4's writer
+    code, _, err = cli(["render", trained_dir, "--out", tmp_path / "x.mp4"])
+    assert code == 2 and "writing .mp4 needs imageio-ffmpeg" in err and err.count("\n") == 1
+    assert cli(["render", trained_dir, "--out", tmp_path / "x.gif", "--quiet"])[0] == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["x.gif"]
 
 
 @pytest.mark.parametrize("damaged", ["records.parquet", "params/run_001.safetensors"])

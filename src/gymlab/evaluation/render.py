@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import warnings
 from pathlib import Path
 
 from gymlab.configs import algorithms
@@ -11,10 +13,14 @@ from gymlab.store import files as _io
 FORMATS = (".gif", ".mp4")
 DEFAULT_FPS = {"CartPole": 50, "Acrobot": 15}  # the Gymnasium classes' render_fps
 RENDER_EXTRA = 'pip install "gymlab[render]"'
+# imageio-ffmpeg's writer, told the container (the atomic write's temporary name has no .mp4 for ffmpeg to
+# read it from); blocks of 2 px, which H.264's yuv420p needs, so 600x400 frames keep their size
+MP4_OPTIONS = {"plugin": "FFMPEG", "output_params": ["-f", "mp4"], "macro_block_size": 2}
 
 
 def check_render_extra(suffix: str) -> None:
     """ExperimentError unless pygame and imageio (and, for MP4, an ffmpeg backend) are importable."""
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")  # no banner on stdout
     try:
         import imageio  # noqa: F401
         import pygame  # noqa: F401
@@ -52,10 +58,12 @@ def render(path: str | Path, out_file: str | Path, run: int = 0, seed: int = 0, 
         env_id, states = rollout_states(path, run, seed, policy)
         frames = [render_frame(env_id, s) for s in states]
     fps = fps or next((v for k, v in DEFAULT_FPS.items() if env_id.startswith(k)), 30)
-    options = {"duration": 1000 / fps, "loop": 0} if suffix == ".gif" else {"fps": fps}
+    options = {"duration": 1000 / fps, "loop": 0} if suffix == ".gif" else MP4_OPTIONS | {"fps": fps}
     out_file.parent.mkdir(parents=True, exist_ok=True)
     try:
-        _io.write_atomic(out_file, lambda tmp: iio.imwrite(tmp, frames, extension=suffix, **options))
+        with warnings.catch_warnings():  # JAX warns of any fork; the ffmpeg subprocess execs at once
+            warnings.filterwarnings("ignore", r"os\.fork\(\) was called", RuntimeWarning)
+            _io.write_atomic(out_file, lambda tmp: iio.imwrite(tmp, frames, extension=suffix, **options))
     except (OSError, ValueError, RuntimeError) as e:
         raise ExperimentError(f"cannot write {out_file}: {first_line(e)}") from None
     return len(frames)
