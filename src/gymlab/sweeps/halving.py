@@ -2,7 +2,7 @@
 
 Rung r trains every cell still in to `spec["halving"]["episodes"][r]` episodes, scores each on what it
 has so far (the sweep's metric, `stats.sweep_scores.rung_selection`) and keeps the best ceil(n / ETA);
-the last rung is the full budget. Rung 0 is an ordinary search phase (`run.train_phase`). A later rung
+the last rung is the full budget. Rung 0 is an ordinary search phase (`groups.train_cells`). A later rung
 continues the survivors' folders: their carries at the last chunk boundary and their records go into a
 new compile-group folder, `DIR/groups/search-r<r>-g<i>/`, made whole before it appears, as the
 checkpoint a continued experiment starts from (store/continuation.py), so a survivor is bit for bit
