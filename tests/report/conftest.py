@@ -12,6 +12,7 @@ import pytest
 import yaml
 
 from gymlab.envs.specs import get_spec
+from gymlab.report.study import RESULTS
 
 
 def synthetic_records(env: str, runs: int = 4, episodes: int = 150, speed: float = 1.0, seed: int = 0,
@@ -38,12 +39,13 @@ def synthetic_records(env: str, runs: int = 4, episodes: int = 150, speed: float
 
 
 def write_folder(path: Path, algo: str, env: str, agent: dict | None = None, metadata: dict | None = None,
-                 records: pd.DataFrame | None = None, exp_seed: int = 0, **kwargs) -> Path:
-    """A results folder with `records` (default: `synthetic_records(env, **kwargs)`) and the experiment seed
-    `exp_seed` in its config; returns its path."""
+                 records: pd.DataFrame | None = None, exp_seed: int = 0, preset: str | None = None,
+                 **kwargs) -> Path:
+    """A results folder with `records` (default: `synthetic_records(env, **kwargs)`), the experiment seed
+    `exp_seed` and `preset` in its config; returns its path."""
     path.mkdir(parents=True, exist_ok=True)
     records = synthetic_records(env, **kwargs) if records is None else records
-    config = {"algo": algo, "env": env, "preset": None, "runs": int(records["run"].nunique()),
+    config = {"algo": algo, "env": env, "preset": preset, "runs": int(records["run"].nunique()),
               "episodes": int(records["episode"].nunique()), "seed": exp_seed, "chunk_episodes": 50,
               "agent": agent or {"lr": 1e-3}}
     meta = {"versions": {"gymlab": "0.1.0", "jax": "0.10.2", "gymnasium": "1.2.0", "python": "3.11.9"},
@@ -67,16 +69,17 @@ def constant_records(lengths: list[float], episodes: int = 120) -> pd.DataFrame:
 
 @pytest.fixture(scope="module")
 def folders(tmp_path_factory):
-    """Four experiments of the study: REINFORCE and DQN on CartPole-v0 and Acrobot-v1 (DQN faster)."""
+    """Four experiments of the study with its setup: REINFORCE and DQN on CartPole-v0 and Acrobot-v1 (DQN faster)."""
     tmp_path = tmp_path_factory.mktemp("study")
+
+    def study(name, algo, env, **kwargs):
+        return write_folder(tmp_path / name, algo, env, preset="study", agent=RESULTS[algo, env].values, **kwargs)
+
     return {
-        ("reinforce", "CartPole-v0"): write_folder(tmp_path / "rf_cp", "reinforce", "CartPole-v0", speed=0.5),
-        ("dqn", "CartPole-v0"): write_folder(tmp_path / "dqn_cp", "dqn", "CartPole-v0", speed=2.0, seed=1,
-                                             agent={"lr": 1e-4, "hidden": 64}),
-        ("reinforce", "Acrobot-v1"): write_folder(tmp_path / "rf_ac", "reinforce", "Acrobot-v1", speed=0.5, seed=2,
-                                                  nonfinite=(3,)),
-        ("dqn", "Acrobot-v1"): write_folder(tmp_path / "dqn_ac", "dqn", "Acrobot-v1", speed=2.0, seed=3,
-                                            agent={"lr": 1e-4, "hidden": 128}),
+        ("reinforce", "CartPole-v0"): study("rf_cp", "reinforce", "CartPole-v0", speed=0.5),
+        ("dqn", "CartPole-v0"): study("dqn_cp", "dqn", "CartPole-v0", speed=2.0, seed=1),
+        ("reinforce", "Acrobot-v1"): study("rf_ac", "reinforce", "Acrobot-v1", speed=0.5, seed=2, nonfinite=(3,)),
+        ("dqn", "Acrobot-v1"): study("dqn_ac", "dqn", "Acrobot-v1", speed=2.0, seed=3),
     }
 
 

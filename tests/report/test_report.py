@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 import subprocess
@@ -9,8 +10,8 @@ import sys
 
 import pytest
 
-from gymlab.report.build import study_verdict, write_report
-from gymlab.report.study import RESULTS
+from gymlab.report.build import write_report
+from gymlab.report.study import RESULTS, setup_differences, study_verdict
 
 pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
 
@@ -64,13 +65,14 @@ def test_verdict_wording():
 
 def test_ablation_names_the_variant_whose_ci_has_the_study_number(folders, make_folder, constant, tmp_path):
     base = folders[("reinforce", "CartPole-v0")]
-    near = make_folder(tmp_path / "near", "reinforce", "CartPole-v0", agent={"lr": 2e-3},
-                       records=constant([196, 197, 198, 199], episodes=150))  # same runs/episodes as base
-    far = make_folder(tmp_path / "far", "reinforce", "CartPole-v0", agent={"lr": 1e-2},
-                      records=constant([120, 130, 125, 128], episodes=150))
+    study = RESULTS["reinforce", "CartPole-v0"].values
+    near = make_folder(tmp_path / "near", "reinforce", "CartPole-v0", agent=study | {"lr_policy": 2e-3},
+                       preset="study", records=constant([196, 197, 198, 199], episodes=150))  # base's runs/episodes
+    far = make_folder(tmp_path / "far", "reinforce", "CartPole-v0", agent=study | {"lr_policy": 1e-2},
+                      preset="study", records=constant([120, 130, 125, 128], episodes=150))
     md, page = write_report([base], tmp_path / "with", ablation_dirs=[near, ("too fast", far)])
     text = md.read_text()
-    assert "lies inside the 95% CI of: lr=0.002." in text
+    assert "lies inside the 95% CI of: lr_policy=0.002." in text
     assert "| too fast | far |" in text and "| baseline (study preset) |" in text
     assert page.read_text().count("data:image/png;base64,") == 2
     md, _ = write_report([base], tmp_path / "without", ablation_dirs=[far])
@@ -85,3 +87,31 @@ def test_report_reads_saved_results_only(folders, tmp_path):
             "print(any(m.startswith('gymlab.agents') for m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_a_folder_of_another_setup_is_described_by_its_config_and_not_called_a_reproduction(make_folder, constant,
+                                                                                               tmp_path):
+    study = RESULTS["dqn", "CartPole-v0"].values
+    tuned = make_folder(tmp_path / "tuned", "dqn", "CartPole-v0", preset="tuned", records=constant([197, 199, 200]),
+                        agent=study | {"lr": 0.00117622, "hidden": [128, 128]})
+    changed = make_folder(tmp_path / "changed", "dqn", "CartPole-v0", preset="study", records=constant([197, 199, 200]),
+                          agent=study | {"gamma": 0.99})
+    md = write_report([tuned, changed], tmp_path / "out")[0].read_text()
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert [e["reproduction"] for e in summary["experiments"]] == [False, False]
+    assert "reproduced:" not in md  # the study's 198.7285 lies inside both CIs, and neither is the study's setup
+    assert ("DQN on CartPole-v0 (tuned): not a reproduction (preset tuned; lr, hidden differ from the study's): "
+            "the study's 198.7285 lies inside gymlab's 95% CI") in md
+    assert "Setup (its config.yaml): preset tuned, 3 runs x 120 episodes; lr = 0.00117622," in md
+    assert "hidden = (128, 128). The study's (4.3, Figure 6): lr = 1e-4" in md
+    assert "(changed): not a reproduction (gamma differs from the study's)" in md
+    assert "| tuned | preset tuned: lr, hidden differ |" in md
+
+
+def test_the_study_setup_is_the_study_presets():
+    from gymlab.configs.presets import get_preset
+
+    for (algo, env), ref in RESULTS.items():
+        agent = dataclasses.asdict(get_preset(algo, env, "study"))
+        assert setup_differences({"preset": "study", "agent": agent}, ref) == {}
+        assert setup_differences({"preset": "study", "agent": agent | {"gamma": 0.99}}, ref) == {"gamma": (0.99, 1.0)}

@@ -11,6 +11,7 @@ set up JAX first (`_common.jax_command`). Errors: see `_common`.
 
 from __future__ import annotations
 
+import shlex
 import sys
 from typing import Annotated
 
@@ -29,6 +30,7 @@ except ImportError:  # pragma: no cover
 import gymlab  # noqa: E402
 from gymlab.cli import export, inspect, report, reproduce, sweep, train, validate  # noqa: E402
 from gymlab.cli._common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, error, plain_text_options  # noqa: E402
+from gymlab.store.metadata import recording_command  # noqa: E402
 
 app = typer.Typer(
     name="gymlab",
@@ -59,11 +61,14 @@ for _group in (train, sweep, inspect, reproduce, report, validate, export):
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Entry point of the `gymlab` script: the Typer app with one-line usage errors."""
+    """Entry point of the `gymlab` script: the Typer app with one-line usage errors; the folders it writes
+    record the command as typed."""
+    args = sys.argv[1:] if argv is None else list(argv)
     command = typer.main.get_command(app)
     plain_text_options(command)  # `gymlab presets` without importing pydantic
     try:
-        code = command.main(args=argv, prog_name="gymlab", standalone_mode=False)
+        with recording_command(shlex.join(["gymlab", *args])):
+            code = command.main(args=args, prog_name="gymlab", standalone_mode=False)
     except _UsageError as e:
         error(e.format_message())
         sys.exit(getattr(e, "exit_code", EXIT_BAD_INPUT) or EXIT_BAD_INPUT)

@@ -21,7 +21,7 @@ from gymlab.configs.experiment import ExperimentConfig
 from gymlab.errors import ExperimentError
 from gymlab.store import files as _io
 from gymlab.store import records as records_mod
-from gymlab.store.metadata import machine, now, versions
+from gymlab.store.metadata import machine, now, recorded_command, versions
 
 FRAMEWORK = "pytorch"
 RUNS_DIR = "runs"
@@ -125,7 +125,7 @@ def _finish(out: Path, exp_config: ExperimentConfig, workers: int) -> None:
     meta = {
         "status": "complete", "episodes_done": exp_config.episodes, "episodes": exp_config.episodes,
         "runs": runs, "seed": exp_config.seed, "versions": versions() | {"torch": torch.__version__},
-        "machine": machine(),
+        "machine": machine(), "command": recorded_command(),
         # the runs' seconds as `workers` parallel processes take them (each run is timed on its own, so
         # runs reused from an earlier session count once)
         "wall_time_s": round(sum(seconds) / workers, 3), "compile_time_s": 0.0,

@@ -1,8 +1,11 @@
 """The reproduction report: gymlab's numbers beside the study's, the conclusion test, ablations, faithfulness, figures.
 
-Reads saved results folders only. Wording is strict: an experiment is "reproduced" only when the study's
-converged mean lies inside gymlab's bootstrap 95% CI of the converged mean over finite runs; otherwise it
-is "not reproduced" with the measured number. Runs that became non-finite are excluded and listed.
+Reads saved results folders only, and describes each by its own config.yaml. Wording is strict: only a
+folder of the `study` preset with every value the study states is a reproduction (report/study.py:
+`is_reproduction`); it is "reproduced" only when the study's converged mean lies inside gymlab's
+bootstrap 95% CI of the converged mean over finite runs, otherwise "not reproduced" with the measured
+number. Any other folder is "not a reproduction", with what sets it apart. Runs that became non-finite
+are excluded and listed.
 """
 
 from __future__ import annotations
@@ -21,7 +24,16 @@ from gymlab.report.faithfulness import faithfulness_section
 from gymlab.report.render import Block, Code, Heading, Image, Para, Table, to_html, to_markdown
 from gymlab.report.render import number as _f
 from gymlab.report.searches import reasons_section
-from gymlab.report.study import CONCLUSION, SOURCE, study_result
+from gymlab.report.study import (
+    CONCLUSION,
+    SOURCE,
+    ci_fact,
+    experiment_verdict,
+    is_reproduction,
+    setup_cell,
+    setup_text,
+    study_result,
+)
 from gymlab.report.sweep import sweep_section
 from gymlab.stats import core as stats
 from gymlab.store import results
@@ -44,20 +56,6 @@ def _name(exp: Results) -> str:
     return exp.name
 
 
-def study_verdict(summary: dict, study_mean: float | None) -> tuple[str, str]:
-    """("yes"/"no"/"—", a sentence) on whether the study's number lies inside gymlab's CI."""
-    conv = summary["converged"]
-    if study_mean is None:
-        return "—", "the study reports no number for this experiment"
-    if conv["ci_low"] is None or conv["ci_high"] is None:
-        return "—", f"cannot be judged: {conv['n']} finite run(s), a CI needs at least 2"
-    interval = f"95% CI [{_f(conv['ci_low'])}, {_f(conv['ci_high'])}]"
-    measured = f"{_f(conv['mean'])} ± {_f(conv['std'])} over {conv['n']} runs"
-    if conv["ci_low"] <= study_mean <= conv["ci_high"]:
-        return "yes", f"reproduced: the study's {study_mean} lies inside gymlab's {interval} ({measured})"
-    return "no", f"not reproduced: gymlab measured {measured}, {interval}; the study reports {study_mean}"
-
-
 def _solve_cell(solve: dict) -> str:
     """"412 [300, inf]" for median and quartiles of episodes to solve."""
     if solve["n_runs"] == 0:
@@ -71,10 +69,10 @@ def _experiment_rows(exps: Sequence[Results], summaries: Sequence[dict]) -> list
     rows = []
     for exp, s in zip(exps, summaries):
         ref = study_result(exp.algo, exp.env)
-        inside, _ = study_verdict(s, ref.converged_mean if ref else None)
+        inside, _ = ci_fact(s, ref.converged_mean if ref else None)
         conv, solve = s["converged"], s["solve"]
         rows.append([
-            _name(exp), exp.path.name, f"{s['runs_finite']}/{s['runs']}",
+            _name(exp), exp.path.name, setup_cell(exp.config, ref), f"{s['runs_finite']}/{s['runs']}",
             f"{_f(conv['mean'])} ± {_f(conv['std'])}", f"[{_f(conv['ci_low'])}, {_f(conv['ci_high'])}]",
             f"{ref.converged_mean}" if ref else "—", inside,
             f"{solve['n_solved']}/{solve['n_runs']}", _solve_cell(solve),
@@ -90,19 +88,18 @@ def experiments_section(exps: Sequence[Results], summaries: Sequence[dict]) -> l
              "over finite runs; 95% CI: bootstrap (BCa, 9999 resamples, fixed seed) of the mean over runs. "
              f"Solved: the trailing {stats.WINDOW}-episode mean meets the environment's criterion; episodes to "
              "solve counts episodes up to the last one of the first such window (median [quartiles]; unsolved "
-             "runs rank last)."),
-        Table(["experiment", "folder", "finite runs", "gymlab mean ± std", "gymlab 95% CI", "study",
+             "runs rank last). A folder reproduces the study's experiment only with the study preset and every "
+             "value the study states (setup: the study's)."),
+        Table(["experiment", "folder", "setup", "finite runs", "gymlab mean ± std", "gymlab 95% CI", "study",
                "study in CI", "runs solved", "episodes to solve"], _experiment_rows(exps, summaries)),
     ]
     for exp, s in zip(exps, summaries):
         ref = study_result(exp.algo, exp.env)
-        text = f"{_name(exp)} ({exp.path.name}): {study_verdict(s, ref.converged_mean if ref else None)[1]}."
+        text = f"{_name(exp)} ({exp.path.name}): {experiment_verdict(exp.config, s, ref)}."
         if s["runs_nonfinite"]:
             text += (f" {len(s['runs_nonfinite'])} run(s) became non-finite and are excluded from every number: "
                      f"runs {', '.join(map(str, s['runs_nonfinite']))}.")
-        if ref:
-            text += f" Study setup ({ref.section}, {ref.figure}): {ref.hyperparameters}."
-        blocks.append(Para(text))
+        blocks.append(Para(f"{text} {setup_text(exp.config, ref)}"))
     return blocks
 
 
@@ -177,7 +174,7 @@ def ablation_section(items: Sequence[AblationItem], baselines: Sequence[Results]
         rows, inside = [], []
         for label, exp, is_base in variants:
             s = stats.summarize(exp)
-            mark, _ = study_verdict(s, ref.converged_mean if ref else None)
+            mark, _ = ci_fact(s, ref.converged_mean if ref else None)
             conv = s["converged"]
             rows.append([label, exp.path.name, f"{s['runs_finite']}/{s['runs']}",
                          f"{_f(conv['mean'])} ± {_f(conv['std'])}", f"[{_f(conv['ci_low'])}, {_f(conv['ci_high'])}]",
@@ -258,7 +255,8 @@ def _experiment_blocks(exps: Sequence[Results], ablation_dirs: Sequence[Ablation
     blocks += conclusion + ablation + budgets + faithfulness + [Heading(2, "Figures")]
     blocks += [Image(title, paths[0]) for title, paths in plot_experiments(exps, fig_dir, band)]
     blocks += details_section(exps, command)
-    return blocks, {"experiments": [{"folder": str(e.path), **s} for e, s in zip(exps, summaries)],
+    return blocks, {"experiments": [{"folder": str(e.path), "reproduction": is_reproduction(e.config, study_result(
+        e.algo, e.env)), **s} for e, s in zip(exps, summaries)],
                     "conclusion_tests": tests, "ablation": variants, **({"budget": reached} if budget else {})}
 
 

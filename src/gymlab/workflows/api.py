@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from gymlab.errors import GymlabError
 from gymlab.store import results as results_mod
+from gymlab.store.metadata import records_call
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -89,6 +90,7 @@ def _labels(experiments: list[results_mod.Results]) -> list[str]:
     return names if len(set(names)) == len(names) else difference_labels(experiments)
 
 
+@records_call
 def train(
     algo: str,
     env: str,
@@ -188,6 +190,7 @@ class Sweep:
         return load(self.path / PHASE_DIRS[phase] / name)
 
 
+@records_call
 def sweep(
     algo: str,
     env: str,
@@ -322,6 +325,7 @@ class Reproduction:
     searches: tuple[Path, ...] = ()  # the study's step-size searches (sweep folders)
 
 
+@records_call
 def reproduce(out: str | PathLike = "results", *, runs: int = 20, ablation_runs: int = 5, seed: int = 0,
               episodes: int | None = None, quiet: bool = False,
               tensorboard: str | PathLike | None = None, searches: bool = True, faithfulness: bool = True,

@@ -17,8 +17,6 @@ Every folder is an ordinary results folder, so an interrupted `reproduce` resume
 from __future__ import annotations
 
 import dataclasses
-import shlex
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -28,6 +26,7 @@ from gymlab.configs.experiment import ExperimentConfig
 from gymlab.experiments.runner import run_experiment
 from gymlab.faithfulness import record as faithfulness_mod
 from gymlab.report.build import write_report
+from gymlab.store.metadata import recorded_command
 from gymlab.sweeps import run as sweep_mod
 from gymlab.sweeps import spec as sweep_spec
 
@@ -173,9 +172,8 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
         record = faithfulness_mod.write(faithfulness_mod.measure(checked), out)
     study_dirs = [out / f for f, _, label in items if label is None]
     ablation_dirs = [(label, out / f) for f, _, label in items if label is not None]
-    command = "gymlab " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["reproduce"] else None
     md, html = write_report([*study_dirs, *(out / f for f, _ in sweeps)], out, ablation_dirs=ablation_dirs,
-                            command=command, budget=True, faithfulness=out / faithfulness_mod.FILE)
+                            command=recorded_command(), budget=True, faithfulness=out / faithfulness_mod.FILE)
     return {"report_md": md, "report_html": html, "figures": out / "figures", "folders": [out / f for f, _, _ in items],
             "searches": [out / f for f, _ in sweeps], "faithfulness": record}
 
