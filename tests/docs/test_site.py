@@ -139,8 +139,12 @@ def test_the_generated_reference_covers_every_command_field_and_preset(site):
     for row in presets.list_presets():
         assert f"{row['algo']} {row['env']} <code>{row['preset']}</code>" in listed
     api = (site / "reference" / "python-api" / "index.html").read_text()
-    for name in ("gymlab.workflows.api.train", "gymlab.workflows.api.sweep", "gymlab.store.results.load"):
+    for name in ("gymlab.workflows.api.train", "gymlab.workflows.api.sweep", "gymlab.workflows.api.Results.curves",
+                 "gymlab.workflows.api.Results.plot", "gymlab.store.results.load_params", "gymlab.envs.registry.make"):
         assert f'id="{name}"' in api
+    for internal in ("gymlab.store.results.load_all", "gymlab.errors.first_line",
+                     "gymlab.envs.registry.register_on_import"):
+        assert f'id="{internal}"' not in api  # the reference shows the public API only
 
 
 def test_the_api_check_finds_a_public_name_without_docstring(tmp_path, monkeypatch):

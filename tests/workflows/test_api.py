@@ -131,6 +131,26 @@ def test_plot_returns_the_figure_and_overlays_presets(study_and_tuned):
         study.plot(tuned, labels=["one"])
 
 
+def test_plot_saves_the_figure_in_the_folder_as_gymlab_plot_draws_it(study_and_tuned, cli_main, tmp_path):
+    study, tuned = study_and_tuned
+    fig = study.plot()
+    stem = f"curves_reinforce_CartPole-v0_{study.path.name}"
+    code, _, err = cli_main(["plot", study.path, "--out", tmp_path / "cli", "--quiet"])
+    assert code == 0, err
+    assert sorted(p.name for p in (tmp_path / "cli").iterdir()) == [f"{stem}.pdf", f"{stem}.png"]
+    saved = study.path / "figures" / stem
+    assert saved.with_suffix(".png").read_bytes() == (tmp_path / "cli" / f"{stem}.png").read_bytes()
+    assert saved.with_suffix(".pdf").read_bytes().startswith(b"%PDF")
+    assert fig.axes[0].get_title() == f"REINFORCE on CartPole-v0 ({study.path.name})"
+    study.plot(tuned, out=tmp_path / "mine", title="two presets")
+    overlay = "curves_reinforce_CartPole-v0_study_vs_tuned"
+    assert sorted(p.name for p in (tmp_path / "mine").iterdir()) == [f"{overlay}.pdf", f"{overlay}.png"]
+    assert gymlab.train("reinforce", "CartPole-v0", out=study.path, **TINY).records.equals(study.records)
+    (tmp_path / "a-file").write_text("")
+    with pytest.raises(gymlab.GymlabError, match="a-file: not a folder"):
+        study.plot(out=tmp_path / "a-file")
+
+
 def test_evaluate_wraps_the_greedy_evaluation(study_and_tuned):
     res = study_and_tuned[0]
     table = res.evaluate(episodes=3, seed=1)

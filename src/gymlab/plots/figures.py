@@ -12,6 +12,7 @@ from pathlib import Path
 from gymlab.plots.common import slug
 from gymlab.plots.curves import draw_curves
 from gymlab.plots.sweep import plot_sweep
+from gymlab.store.files import output_folder
 from gymlab.store.labels import difference_labels, display_name
 from gymlab.store.results import Results, load_all
 from gymlab.store.sweep_folder import is_sweep
@@ -26,14 +27,25 @@ def _unique(stem: str, taken: set[str]) -> str:
     return name
 
 
+def curves_stem(experiments: Sequence[Results]) -> str:
+    """The file stem of the figure of `experiments` (one env): curves_<algo>_<env>_<folder>, the
+    algorithms and the folders ("_vs_") joined where there are several."""
+    algos = "_".join(dict.fromkeys(e.algo for e in experiments))
+    return slug(f"curves_{algos}_{experiments[0].env}_" + "_vs_".join(e.path.name for e in experiments))
+
+
+def curves_title(exp: Results) -> str:
+    """The title of one folder's figure: "REINFORCE on CartPole-v0 (folder)"."""
+    return f"{exp.name} ({exp.path.name})"
+
+
 def figure_plan(experiments: Sequence[Results]) -> list[tuple[str, str, list[tuple[str, Results]]]]:
     """(file stem, title, series) for each figure: one per folder; per env with several algorithms,
     a comparison; per (algo, env) with several folders, an ablation labelled by config differences."""
     taken: set[str] = set()
     plan = []
     for exp in experiments:
-        plan.append((_unique(slug(f"curves_{exp.algo}_{exp.env}_{exp.path.name}"), taken),
-                     f"{exp.name} ({exp.path.name})", [(display_name(exp.algo), exp)]))
+        plan.append((_unique(curves_stem([exp]), taken), curves_title(exp), [(display_name(exp.algo), exp)]))
     for env in dict.fromkeys(e.env for e in experiments):
         group = [e for e in experiments if e.env == env]
         if len({e.algo for e in group}) > 1:
@@ -62,7 +74,9 @@ def plot_experiments(experiments: Sequence[Results], out_dir: str | PathLike,
 
 def plot_folders(dirs: Sequence[str | PathLike], out_dir: str | PathLike, band: str = "std") -> list[Path]:
     """Figures (PNG and PDF) of the results folders `dirs` into `out_dir`; the paths written. A sweep
-    folder (one holding sweep.yaml) gets the sweep figures of `gymlab.plots.sweep`."""
+    folder (one holding sweep.yaml) gets the sweep figures of `gymlab.plots.sweep`; a file as `out_dir` is
+    refused before anything is read."""
+    out_dir = output_folder(out_dir)
     sweeps = [d for d in dirs if is_sweep(d)]
     plain = [d for d in dirs if not is_sweep(d)]
     experiments = load_all(plain) if plain or not sweeps else []

@@ -27,10 +27,10 @@ from typing import TYPE_CHECKING, Any
 
 from gymlab.errors import GymlabError
 from gymlab.store import results as results_mod
+from gymlab.store import sweep_folder
 from gymlab.store.metadata import records_call
 
 if TYPE_CHECKING:
-    import pandas as pd
     from matplotlib.figure import Figure
 
 DEFAULT_ROOT = Path("runs")
@@ -153,22 +153,12 @@ def load(path: str | PathLike) -> Results:
     return Results(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)})
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class Sweep:
-    """What `sweep` made: the sweep folder `path`, its `ranking` (what ranking.json holds: "cells" best
-    first, each with its scores and rank, and "confirm", the confirm phase or None), its `rows` (what
-    sweep.parquet holds: one row per cell and run, both phases) and its resolved `spec` (sweep.yaml);
-    `cell(name)` is a cell's Results."""
-
-    path: Path
-    ranking: dict[str, Any]
-    rows: pd.DataFrame
-    spec: dict[str, Any]
-
-    @property
-    def cells(self) -> list[str]:
-        """The names of the cells (folders under `path`/cells), in the order of the spec."""
-        return [c["name"] for c in self.spec["cells"]]
+class Sweep(sweep_folder.Sweep):
+    """What `sweep` made: the sweep folder `path`, its resolved `spec` (sweep.yaml), its `rows` (what
+    sweep.parquet holds: one row per cell and run, both phases) and its `ranking` (what ranking.json
+    holds: "cells" best first, each with its scores and rank, and "confirm", the confirm phase or None);
+    `cells` are the cells' names, `cell(name)` is a cell's Results. The Python API's subclass of
+    `store.sweep_folder.Sweep`, as `Results` is of `store.results.Results`."""
 
     @property
     def best(self) -> str:
@@ -179,15 +169,13 @@ class Sweep:
     def cell(self, name: str | None = None, *, confirm: bool = False) -> Results:
         """The Results of cell `name` (default: `best`): its search runs, or with `confirm` its confirm
         runs (fresh run keys; only for the cells the confirm phase re-trained)."""
-        from gymlab.sweeps.groups import PHASE_DIRS
-
         name = self.best if name is None else name
         phase = "confirm" if confirm else "search"
         trained = self.cells if phase == "search" else [c["cell"] for c in (self.ranking.get("confirm") or {})
                                                         .get("cells", [])]
         if name not in trained:
             raise GymlabError(f"no {phase} cell {name!r} in {self.path}; known: {', '.join(trained) or 'none'}")
-        return load(self.path / PHASE_DIRS[phase] / name)
+        return load(self.cell_dir(name, phase))
 
 
 @records_call
@@ -271,7 +259,7 @@ def sweep(
         with local.open_backend(backend, address, num_cpus_per_unit, quiet=quiet,
                                 storage=storage) as where:
             made = sweep_mod.execute(resolved, folder, progress=not quiet, quiet=quiet, backend=where)
-    return Sweep(Path(made["out"]), made["ranking"], made["rows"], made["spec"])
+    return Sweep(Path(made["out"]), made["spec"], made["rows"], made["ranking"])
 
 
 def _sweep_grid(grid: Mapping[Any, Any] | None) -> dict[str, list[Any]]:
