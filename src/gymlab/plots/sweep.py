@@ -80,7 +80,7 @@ def _runs(ax, sweep: Sweep, cells: list[str], xs: np.ndarray, log: bool, step: f
 def _marks(ax, sweep: Sweep, key: str, ranking: Ranking, positions: dict[str, float], log: bool,
            numeric: bool) -> list[Line2D]:
     """Vertical lines at the chosen and the preset's value, the solved line; their legend handles."""
-    spec, cells, chosen = sweep.env_spec, sweep.cells, ranking.chosen
+    spec, cells, chosen = sweep.env_spec, sweep.cell_values, ranking.chosen
     ax.axvline(positions[value_label(cells[chosen][key])], color=CHOSEN, lw=1, alpha=0.6)
     handles = [Line2D([], [], color=CHOSEN, marker="*", ms=11, mec="k", mew=0.6, lw=1,
                       label=f"chosen ({ranking.how_chosen}): {key}={value_label(cells[chosen][key])}")]
@@ -105,7 +105,7 @@ def sensitivity_figure(sweep: Sweep, key: str, ranking: Ranking | None = None) -
     """Converged length against one swept key: IQM with CI band per line, runs as points, marks."""
     ranking = read_ranking(sweep) if ranking is None else ranking
     scores, chosen = ranking.scores, ranking.chosen
-    cells = sweep.cells
+    cells = sweep.cell_values
     positions, log, numeric = _axis(key, [v[key] for v in cells.values()])
     others = [k for k in sweep.axes if k != key]
     groups: dict[str, list[str]] = {}
@@ -214,7 +214,7 @@ def rungs_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
 
 def _grid_axis(sweep: Sweep, key: str) -> list[str]:
     """A key's value labels in ascending order (numbers) or in the spec's order."""
-    values = list(dict.fromkeys(v[key] for v in sweep.cells.values()))
+    values = list(dict.fromkeys(v[key] for v in sweep.cell_values.values()))
     if all(as_number(v) is not None for v in values):
         values = sorted(values, key=as_number)
     return list(dict.fromkeys(value_label(v) for v in values))
@@ -229,7 +229,7 @@ def heatmap_figure(sweep: Sweep, ranking: Ranking | None = None) -> Figure:
     key_y, key_x = sweep.axes
     ys, xs = _grid_axis(sweep, key_y), _grid_axis(sweep, key_x)
     where = {name: (ys.index(value_label(v[key_y])), xs.index(value_label(v[key_x])))
-             for name, v in sweep.cells.items()}
+             for name, v in sweep.cell_values.items()}
     iqm = np.full((len(ys), len(xs)), np.nan)
     for name, (i, j) in where.items():
         iqm[i, j] = scores.loc[name, "iqm"]

@@ -23,7 +23,7 @@ MEASURES = {"unstable": "runs never solved or non-finite", "fluctuation": f"std 
 
 def rate_cell(sweep: Sweep, rate: float) -> str | None:
     """The name of the cell whose policy and value step sizes are both `rate`, if the sweep has one."""
-    for name, values in sweep.cells.items():
+    for name, values in sweep.cell_values.items():
         got = [as_number(values.get(k, sweep.preset_value(k))) for k in RATE_KEYS]
         if all(g is not None and math.isclose(g, rate, rel_tol=1e-9) for g in got):
             return name

@@ -28,10 +28,10 @@ def _with_ci(value: float, low: float, high: float) -> str:
 
 def ranking_rows(sweep: Sweep, ranking: Ranking) -> list[list[str]]:
     """One row per cell, best first: rank, cell, values, runs, IQM [CI], mean [CI], mean_all, fractions."""
-    rows = []
+    rows, values = [], sweep.cell_values
     for cell, s in ranking.scores.iterrows():
         mark = " (chosen)" if cell == ranking.chosen else ""
-        rows.append([str(int(s["rank"])), f"{cell}{mark}", *(value_label(sweep.cells[cell][k]) for k in sweep.keys),
+        rows.append([str(int(s["rank"])), f"{cell}{mark}", *(value_label(values[cell][k]) for k in sweep.keys),
                      f"{int(s['runs_finite'])}/{int(s['runs'])}", _with_ci(s["iqm"], s["iqm_low"], s["iqm_high"]),
                      _with_ci(s["mean"], s["mean_low"], s["mean_high"]), _f(s["mean_all"]),
                      _f(s["frac_unsolved"]), _f(s["frac_nonfinite"]),
@@ -105,7 +105,7 @@ def _ci(pair: list | None) -> tuple[float, float]:
 def _preset_rank(sweep: Sweep, ranking: Ranking) -> str:
     """Where the preset's values rank, if they are a cell of the sweep."""
     preset = {k: value_label(sweep.preset_value(k)) for k in sweep.keys}
-    for cell, values in sweep.cells.items():
+    for cell, values in sweep.cell_values.items():
         if all(value_label(values[k]) == preset[k] for k in sweep.keys):
             return (f" The preset's values ({cell}) rank #{int(ranking.scores.loc[cell, 'rank'])} "
                     f"of {len(ranking.scores)}.")

@@ -13,16 +13,19 @@ import dataclasses
 import math
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import pandas as pd
 import yaml
 
 from gymlab.envs.specs import EnvSpec, get_spec
 from gymlab.errors import GymlabError
 from gymlab.store.files import load_yaml_config, read_json_object
 
+if TYPE_CHECKING:
+    import pandas as pd
+
 SPEC_FILE, ROWS_FILE, RANKING_FILE = "sweep.yaml", "sweep.parquet", "ranking.json"
+PHASE_DIRS = {"search": "cells", "confirm": "confirm"}  # where each phase's cell folders are
 SPEC_KEYS = ("algo", "env", "runs", "episodes", "keys", "cells")
 ROW_COLUMNS = ("cell", "phase", "run", "converged_mean", "mean_all", "solved", "episodes_to_solve", "finite")
 
@@ -32,9 +35,10 @@ def is_sweep(path: str | PathLike) -> bool:
     return (Path(path) / SPEC_FILE).is_file()
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class Sweep:
-    """One sweep folder: the resolved spec, the per-(cell, run) rows and ranking.json (None if absent)."""
+    """One sweep folder: the resolved spec (sweep.yaml), the per-(cell, run) rows (sweep.parquet) and
+    ranking.json (None if absent)."""
 
     path: Path
     spec: dict
@@ -70,7 +74,12 @@ class Sweep:
         return " = ".join(map(str, tie))
 
     @property
-    def cells(self) -> dict[str, dict[str, Any]]:
+    def cells(self) -> list[str]:
+        """The names of the cells (folders under `path`/cells), in the spec's order."""
+        return [str(c["name"]) for c in self.spec["cells"]]
+
+    @property
+    def cell_values(self) -> dict[str, dict[str, Any]]:
         """{cell name: {key: value}} in the spec's order."""
         return {str(c["name"]): dict(c["values"]) for c in self.spec["cells"]}
 
@@ -102,7 +111,7 @@ class Sweep:
 
     def cell_dir(self, name: str, phase: str = "search") -> Path:
         """The results folder of a cell: cells/<name> (search) or confirm/<name>."""
-        return self.path / ("cells" if phase == "search" else "confirm") / name
+        return self.path / PHASE_DIRS[phase] / name
 
     def confirm_seed(self) -> int | None:
         """The seed of the confirm phase's runs, from a confirm folder's config.yaml (None if there is none)."""
@@ -146,6 +155,8 @@ def _read_spec(path: Path) -> dict:
 
 def _read_rows(path: Path, spec: dict) -> pd.DataFrame:
     """sweep.parquet, checked for the documented columns and for cells the spec names."""
+    import pandas as pd  # here, so that the Python API's Sweep (a subclass) imports without pandas
+
     file = path / ROWS_FILE
     try:
         rows = pd.read_parquet(file)

@@ -26,9 +26,8 @@ from gymlab.experiments import runner
 from gymlab.experiments.progress import Say
 from gymlab.store import files as _io
 from gymlab.store import records as records_mod
+from gymlab.store.sweep_folder import PHASE_DIRS
 from gymlab.sweeps import spec as spec_mod
-
-PHASE_DIRS = {"search": "cells", "confirm": "confirm"}
 
 
 def train_cells(spec: dict[str, Any], out: Path, phase: str, cells: list[dict[str, Any]], seed: int,
