@@ -11,6 +11,8 @@ import importlib
 from types import ModuleType
 from typing import Any
 
+from gymlab.errors import did_you_mean
+
 ALGORITHMS = ("dqn", "reinforce", "ppo")
 HOST_LOOP = ("dqn", "reinforce")  # the algorithms agents/host/ steps on gymnasium:<id> envs (one env per run)
 
@@ -65,6 +67,6 @@ class Algorithm:
 def get(name: str) -> Algorithm:
     """The algorithm `name` (one of ALGORITHMS); ValueError naming the known ones."""
     if name not in ALGORITHMS:
-        raise ValueError(f"unknown algorithm {name!r}; known: {', '.join(ALGORITHMS)}")
+        raise ValueError(f"unknown algorithm {name!r}{did_you_mean(name, ALGORITHMS)}")
     config_module = importlib.import_module(f"gymlab.agents.{name}.config")
     return Algorithm(name, config_module.Config)

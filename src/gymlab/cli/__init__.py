@@ -29,7 +29,14 @@ except ImportError:  # pragma: no cover
 
 import gymlab  # noqa: E402
 from gymlab.cli import export, inspect, report, reproduce, sweep, train, validate  # noqa: E402
-from gymlab.cli._common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, error, plain_text_options  # noqa: E402
+from gymlab.cli._common import (  # noqa: E402
+    EXIT_BAD_INPUT,
+    EXIT_INTERRUPTED,
+    error,
+    option_without_value,
+    plain_text_options,
+    usage_line,
+)
 from gymlab.store.metadata import recording_command  # noqa: E402
 
 app = typer.Typer(
@@ -66,11 +73,15 @@ def main(argv: list[str] | None = None) -> None:
     args = sys.argv[1:] if argv is None else list(argv)
     command = typer.main.get_command(app)
     plain_text_options(command)  # `gymlab presets` without importing pydantic
+    missing = option_without_value(command, args)
+    if missing is not None:
+        error(missing)
+        sys.exit(EXIT_BAD_INPUT)
     try:
         with recording_command(shlex.join(["gymlab", *args])):
             code = command.main(args=args, prog_name="gymlab", standalone_mode=False)
     except _UsageError as e:
-        error(e.format_message())
+        error(usage_line(e, args))
         sys.exit(getattr(e, "exit_code", EXIT_BAD_INPUT) or EXIT_BAD_INPUT)
     except typer.Abort:
         sys.exit(EXIT_INTERRUPTED)

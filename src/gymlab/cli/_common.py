@@ -61,6 +61,53 @@ def error(message: str) -> None:
     typer.echo(f"error: {lines[0] if lines else 'unknown error'}", err=True)
 
 
+def usage_line(e: Exception, args: list[str]) -> str:
+    """A usage error of the command line `args` in gymlab's words: a bad value of a ranged option (every
+    one a whole number) as "--episodes must be >= 1, got 0" (typer words it as pydantic does); any other
+    as click words it."""
+    param, message = getattr(e, "param", None), e.format_message()
+    low, high = getattr(param, "min", None), getattr(param, "max", None)
+    value = option_value(param.opts, args) if low is not None or high is not None else None
+    if value is None:
+        return message
+    name = param.opts[0]
+    if not value.strip().lstrip("+-").isdigit():
+        return f"{name} expects a whole number, got {value!r}"
+    if low is not None and int(value) < low:
+        return f"{name} must be >= {low}, got {value}"
+    if high is not None and int(value) > high:
+        return f"{name} must be <= {high}, got {value}"
+    return message
+
+
+def option_value(names: list[str], args: list[str]) -> str | None:
+    """The value the last of options `names` has in `args` (`--opt V` or `--opt=V`), or None."""
+    found = None
+    for i, word in enumerate(args):
+        if word == "--":
+            break
+        if word in names and i + 1 < len(args):
+            found = args[i + 1]
+        elif word.partition("=")[0] in names and "=" in word:
+            found = word.partition("=")[2]
+    return found
+
+
+def option_without_value(group: Any, args: list[str]) -> str | None:
+    """The error for an option whose value is missing because the next word is another option of the
+    command (click would take it as the value: `--set --runs 2`), or None. `group` is the click group."""
+    sub = getattr(group, "commands", {}).get(args[0]) if args else None
+    options = [p for p in getattr(sub, "params", ()) if getattr(p, "param_type_name", "") == "option"]
+    names = {n for p in options for n in (*p.opts, *p.secondary_opts)} | {"--help"}
+    taking = {n for p in options if not (p.is_flag or p.count) for n in p.opts}
+    for word, after in zip(args[1:], args[2:]):
+        if word == "--":
+            break
+        if word in taking and after.partition("=")[0] in names:
+            return f"{word} lacks a value (the next word is the option {after})"
+    return None
+
+
 def user_errors(command):
     """Turn gymlab errors, config ValueErrors and OS errors into one line on stderr and exit 2."""
 

@@ -20,7 +20,6 @@ is a ValueError or an ExperimentError with a one-line message.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 import types
 import typing
@@ -32,7 +31,7 @@ import yaml
 
 from gymlab.agents.core.fields import static_fields, traced_fields
 from gymlab.configs import algorithms
-from gymlab.errors import ExperimentError
+from gymlab.errors import ExperimentError, did_you_mean
 from gymlab.store.files import load_yaml_config
 
 EXPERIMENT_DEFAULTS: dict[str, int] = {"runs": 20, "episodes": 1000, "seed": 0, "chunk_episodes": 50}
@@ -244,9 +243,7 @@ def canonical_key(key: str, fields: list[str]) -> str:
     known = list(EXPERIMENT_DEFAULTS) + fields
     if key in IDENTITY_KEYS:
         raise ExperimentError(f"{key!r} cannot be overridden here; give it on the command line")
-    near = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
-    hint = f"; did you mean {near[0]!r}?" if near else f"; known keys: {', '.join(known)}"
-    raise ExperimentError(f"unknown config key {key!r}{hint}")
+    raise ExperimentError(f"unknown config key {key!r}{did_you_mean(name, known, 'known keys: ' + ', '.join(known))}")
 
 
 def coerce(key: str, value: Any, hint: Any) -> Any:

@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
+from gymlab.errors import did_you_mean
+
 DEFAULT_PRESET = "study"
 STUDY = "the study (000_57967d32df23fedf)"
 TUTORIAL = "PyTorch DQN tutorial (the study's [5])"
@@ -198,8 +200,8 @@ def _entries(algo: str, env_id: str, name: str | None) -> dict[str, tuple[Any, s
     try:
         return _PRESETS[algo, env_id, name]
     except KeyError:
-        known = ", ".join("/".join(k) for k in sorted(_PRESETS))
-        raise ValueError(f"no preset {name!r} for {algo} on {env_id}; known: {known}") from None
+        known = [n for a, e, n in sorted(_PRESETS) if (a, e) == (algo, env_id)]
+        raise ValueError(f"no preset {name!r} for {algo} on {env_id}{did_you_mean(name, known)}") from None
 
 
 def has_presets(algo: str, env_id: str) -> bool:

@@ -14,6 +14,7 @@ import sys
 from typing import Any
 
 from gymlab.envs.specs import get_spec
+from gymlab.errors import did_you_mean
 
 _JAX_ENVS = {  # env id -> (module, env class, params class), imported on first `make`
     "CartPole-v0": ("gymlab.envs.cartpole", "CartPole", "EnvParams"),
@@ -31,7 +32,7 @@ GYMNASIUM_ENTRY_POINTS = {
 def make(env_id: str, **param_overrides: Any) -> tuple[Any, Any]:
     """The JAX env and its params for `env_id`; keyword arguments replace fields of the params."""
     if env_id not in _JAX_ENVS:
-        raise ValueError(f"unknown environment {env_id!r}; known: {', '.join(_JAX_ENVS)}")
+        raise ValueError(f"unknown environment {env_id!r}{did_you_mean(env_id, list(_JAX_ENVS))}")
     spec = get_spec(env_id)
     module_name, env_name, params_name = _JAX_ENVS[env_id]
     module = importlib.import_module(module_name)

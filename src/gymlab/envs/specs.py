@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from gymlab.errors import did_you_mean
+
 GYMNASIUM_PREFIX = "gymnasium:"
 
 
@@ -61,10 +63,13 @@ def get_spec(env_id: str) -> EnvSpec:
     try:
         return SPECS[env_id]
     except KeyError:
-        known = ", ".join(sorted(SPECS))
-        raise ValueError(
-            f"unknown environment {env_id!r}; known: {known}, or gymnasium:<id> for a Gymnasium environment"
-        ) from None
+        raise ValueError(f"unknown environment {env_id!r}{unknown_env_hint(env_id)}") from None
+
+
+def unknown_env_hint(env_id: str) -> str:
+    """The end of the message for an unknown id: the nearest known id, else the ids gymlab knows."""
+    known = sorted(SPECS)
+    return did_you_mean(env_id, known, f"known: {', '.join(known)}, or gymnasium:<id> for a Gymnasium environment")
 
 
 def _gymnasium_spec(env_id: str) -> EnvSpec:

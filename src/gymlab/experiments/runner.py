@@ -92,7 +92,7 @@ def run_experiment(
     if getattr(backend, "storage", None) is None:  # units that checkpoint themselves: the driver holds no carry
         memory.check_fits(exp_config)  # before the folder is touched
     if folder_status(out) == "foreign":
-        raise ExperimentError(f"{out} exists and is not a gymlab results folder; refusing to write into it")
+        raise _io.not_a_folder(out, "gymlab results folder")
     tb = _tensorboard_module() if tensorboard is not None else None
     if tb is not None:
         tb.check_folder(tensorboard, exp_config.to_dict())

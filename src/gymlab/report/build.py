@@ -37,6 +37,7 @@ from gymlab.report.study import (
 from gymlab.report.sweep import sweep_section
 from gymlab.stats import core as stats
 from gymlab.store import results
+from gymlab.store.files import output_folder
 from gymlab.store.labels import difference_labels, display_name, varying_values
 from gymlab.store.metadata import numerics_of
 from gymlab.store.results import Results
@@ -270,10 +271,10 @@ def write_report(dirs: Sequence[str | PathLike], out_dir: str | PathLike, ablati
     with no file there: a line saying how to make one)."""
     if not dirs:
         raise GymlabError("no results folder given")
+    out = output_folder(out_dir)  # a file there is refused before anything is read
     sweeps = [load_sweep(d) for d in dirs if is_sweep(d)]
     exps = results.load_all([d for d in dirs if not is_sweep(d)]) if len(sweeps) < len(dirs) else []
     faithful, faithful_summary = faithfulness_section(faithfulness) if faithfulness is not None else ([], None)
-    out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

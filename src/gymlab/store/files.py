@@ -219,3 +219,18 @@ def load_yaml_config(path: str | Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise ExperimentError(f"config file {path} must hold a mapping of keys to values")
     return data
+
+
+def not_a_folder(path: Path, what: str = "folder") -> ExperimentError:
+    """The one-line refusal to write into `path`, which exists and is not a `what`."""
+    return ExperimentError(f"{path} exists and is not a {what}; refusing to write into it")
+
+
+def output_folder(path: str | os.PathLike) -> Path:
+    """`path` as a folder to write into (it may not exist yet); ExperimentError where it, or the nearest
+    of its parents that exists, is a file."""
+    path = Path(path)
+    existing = next((p for p in (path, *path.parents) if p.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise not_a_folder(existing)
+    return path

@@ -23,9 +23,11 @@ from typing import Any
 
 from gymlab.configs import experiment as config_mod
 from gymlab.configs.experiment import ExperimentConfig
+from gymlab.errors import ExperimentError
 from gymlab.experiments.runner import run_experiment
 from gymlab.faithfulness import record as faithfulness_mod
 from gymlab.report.build import write_report
+from gymlab.store.files import output_folder
 from gymlab.store.metadata import recorded_command
 from gymlab.sweeps import run as sweep_mod
 from gymlab.sweeps import spec as sweep_spec
@@ -117,6 +119,8 @@ def _resolve(p: Planned, runs: int, seed: int, episodes: int | None) -> Experime
 def plan(runs: int = 20, ablation_runs: int = 5, seed: int = 0, episodes: int | None = None,
          ablations: bool = True) -> list[tuple[Path, ExperimentConfig, str | None]]:
     """(relative folder, resolved config, ablation label or None) of every experiment, validated up front."""
+    if episodes is not None and (isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1):
+        raise ExperimentError(f"episodes must be a whole number >= 1, got {episodes!r}")  # 0 would mean no cap
     items: list[tuple[Path, ExperimentConfig, str | None]] = [
         (Path(p.folder), _resolve(p, runs, seed, episodes), None) for p in STUDY_PLAN]
     if ablations and ablation_runs > 0:
@@ -144,7 +148,7 @@ def reproduce(out: str | Path, runs: int = 20, ablation_runs: int = 5, seed: int
     {"report_md", "report_html", "figures": paths, "folders": every experiment's folder, "searches": the
     search sweep folders, "faithfulness": the record's path or None}.
     """
-    out = Path(out)
+    out = output_folder(out)  # a file there is refused before anything trains
     items = plan(runs, ablation_runs, seed, episodes, ablations)
     sweeps = plan_searches(runs, seed, episodes) if searches else []
     # read before anything trains: a bad --validation is refused up front
