@@ -97,11 +97,13 @@ def _config_page() -> str:
 
 def _presets_page() -> str:
     lines = ["# Presets", "",
-             "Generated from `gymlab.configs.presets` at every build; `gymlab presets` prints the same "
-             "(`--json` as data). `study` is the study's settings, exactly; `tuned` what gymlab's own "
-             "searches chose ([the evidence](../tuning.md)); `zoo` rl-baselines3-zoo's values.", ""]
+             "Generated from `gymlab.configs.presets` at every build; `gymlab presets` lists them, "
+             "`gymlab presets --full` prints the same (`--json` as data). `study` is the study's settings, "
+             "exactly; `tuned` what gymlab's own searches chose ([the evidence](../tuning.md)); `zoo` "
+             "rl-baselines3-zoo's values.", ""]
     for row in presets.list_presets():
-        lines += [f"## {row['algo']} {row['env']} `{row['preset']}`", "", "| key | value | source |", "|---|---|---|"]
+        lines += [f"## {row['algo']} {row['env']} `{row['preset']}`", "", f"{row['purpose']}.", "",
+                  "| key | value | source |", "|---|---|---|"]
         for key, value in row["experiment"].items():
             lines.append(f"| `{key}` | {_cell(value)} | {row['experiment_sources'][key]} |")
         for key, value in row["values"].items():

@@ -84,8 +84,38 @@ def test_presets_lists_values_and_sources(cli):
     assert code == 0 and {(r["algo"], r["env"]) for r in rows} >= {("dqn", "CartPole-v0"), ("reinforce", "Acrobot-v1")}
     for row in rows:
         assert row["values"].keys() == row["sources"].keys() and all(row["sources"].values())
-    code, out, _ = cli(["presets", "--algo", "reinforce", "--env", "CartPole-v0"])
+    code, out, _ = cli(["presets", "--algo", "reinforce", "--env", "CartPole-v0", "--full"])
     assert code == 0 and "lr_policy" in out and "reinforce CartPole-v0" in out
+
+
+def test_presets_is_a_short_table_and_full_sources_on_request(cli):
+    from gymlab.configs.presets import preset_names
+
+    code, out, _ = cli(["presets"])
+    lines = out.splitlines()
+    assert code == 0 and lines[1].split() == ["algorithm", "env", "preset", "purpose"]
+    assert len(lines) < 2 * len(preset_names()) + 3 and "lr_policy" not in out  # a line or two per preset
+    assert any(line.split()[:3] == ["dqn", "CartPole-v0", "tuned"] for line in lines)
+    code, one, _ = cli(["presets", "--algo", "dqn", "--env", "CartPole-v0", "--preset", "tuned"])
+    assert code == 0 and one.startswith("dqn CartPole-v0: preset 'tuned', gymlab's searches' values")
+    assert "lr_decay_updates" in one and "CartPole-v0: preset 'study'" not in one
+    code, full, _ = cli(["presets", "--full"])
+    assert code == 0 and full.count(": preset '") == len(preset_names())
+    assert "000_57967d32df23fedf" not in full  # the study by its title and section
+    rows = json.loads(cli(["presets", "--algo", "dqn", "--env", "CartPole-v0", "--preset", "study", "--json"])[1])
+    assert rows[0]["sources"]["tau"] == 'Gupta, "Reinforcement Learning - Gym Environments" §4.3: tau = 0.005, from ' \
+                                        "PyTorch DQN tutorial (the study's [5])"
+
+
+@pytest.mark.parametrize(("args", "fragment"), [
+    (["--algo", "dqm"], "no presets for algorithm 'dqm'; did you mean 'dqn'?"),
+    (["--env", "Acrobot-v2"], "no presets for environment 'Acrobot-v2'; did you mean 'Acrobot-v1'?"),
+    (["--algo", "dqn", "--env", "CartPole-v0", "--preset", "tunde"], "no preset 'tunde' for dqn on CartPole-v0; "
+                                                                     "did you mean 'tuned'?"),
+    (["--algo", "reinforce", "--env", "CartPole-v1"], "no presets for reinforce on CartPole-v1"),
+])
+def test_presets_of_unknown_names_say_what_is_known(cli, args, fragment):
+    assert_one_line_error(*cli(["presets", *args]), fragment)
 
 
 def test_every_command_has_help(cli):

@@ -19,6 +19,7 @@ from gymlab.cli._common import (
     status,
     user_errors,
 )
+from gymlab.errors import GymlabError
 
 
 def evaluate(
@@ -77,23 +78,50 @@ def render(
 def presets(
     algo: Annotated[str | None, typer.Option(help="Only this algorithm.")] = None,
     env: Annotated[str | None, typer.Option(help="Only this environment.")] = None,
+    preset: Annotated[str | None, typer.Option(help="Only this preset, with its values and their sources.")] = None,
+    full: Annotated[bool, typer.Option("--full", help="Every value of each preset and where it comes from.")] = False,
     json_out: Json = False,
 ) -> None:
-    """The presets with their values and where each value comes from (--json: a list, one object per preset)."""
+    """The presets, one line each (algorithm, env, preset, purpose); with --full or --preset NAME each
+    preset's values and where each comes from (--json: a list, one object per preset, with its values)."""
     from gymlab.configs import presets as presets_mod
 
-    rows = [r for r in presets_mod.list_presets()
-            if (algo is None or r["algo"] == algo) and (env is None or r["env"] == env)]
+    names = [row for row in presets_mod.preset_names()
+             if all(want is None or have == want for have, want in zip(row, (algo, env, preset)))]
+    if not names:
+        raise GymlabError(_no_preset(presets_mod.preset_names(), algo, env, preset))
+    if not (full or preset or json_out):
+        print_plain_table("presets (their values and sources: --full, or --preset NAME)",
+                          ("algorithm", "env", "preset", "purpose"), names)
+        return
+    chosen = {row[:3] for row in names}
+    rows = [r for r in presets_mod.list_presets() if (r["algo"], r["env"], r["preset"]) in chosen]
     if json_out:
         emit_json(rows)
         return
     for i, row in enumerate(rows):  # plain text: rich's tables would double the start-up time
-        print_plain_table(("\n" if i else "") + f"{row['algo']} {row['env']}: preset {row['preset']!r}",
-                          ("key", "value", "source"),
+        print_plain_table(("\n" if i else "") + f"{row['algo']} {row['env']}: preset {row['preset']!r}, "
+                          f"{row['purpose']}", ("key", "value", "source"),
                           [(key, str(value), str(row["experiment_sources"][key]))
                            for key, value in row["experiment"].items()]
                           + [(key, str(value), str(row.get("sources", {}).get(key, "")))
                              for key, value in row["values"].items()])
+
+
+def _no_preset(known: list[tuple[str, ...]], algo: str | None, env: str | None, preset: str | None) -> str:
+    """Why no preset matches the filters: the first unknown name (with the nearest known), else the
+    presets the algorithm and env do have."""
+    from gymlab.errors import did_you_mean
+
+    for i, (what, want) in enumerate((("algorithm", algo), ("environment", env))):
+        names = sorted({row[i] for row in known})
+        if want is not None and want not in names:
+            return f"no presets for {what} {want!r}{did_you_mean(want, names)}"
+    pair = sorted({row[2] for row in known if (algo is None or row[0] == algo) and (env is None or row[1] == env)})
+    where = " for " + " on ".join(v for v in (algo, env) if v) if algo or env else ""
+    if not pair:
+        return f"no presets{where}"
+    return f"no preset {preset!r}{where}{did_you_mean(str(preset), pair)}"
 
 
 def register(app: typer.Typer) -> None:

@@ -3,7 +3,8 @@
 `study` (the default) is exactly the study's hyperparameters, even where they fail; where the study is
 silent the standard choice is taken and said so. `tuned` is what gymlab's own random search with
 successive halving chose (the spec files in docs/tuning/, the evidence in docs/tuning.md), with its
-episode budget, confirmed with 20 runs on fresh keys; every value's note says so.
+episode budget, confirmed with 20 runs on fresh keys; every value's note says so. Every preset has a
+one-line purpose (`gymlab presets` lists them; its sources with `--full`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 from gymlab.errors import did_you_mean
 
 DEFAULT_PRESET = "study"
-STUDY = "the study (000_57967d32df23fedf)"
+STUDY = 'Gupta, "Reinforcement Learning - Gym Environments"'  # the study's author and title
 TUTORIAL = "PyTorch DQN tutorial (the study's [5])"
 
 # (algo, env, preset) -> {field: (value, source)}; fields not named keep the Config default, whose
@@ -99,6 +100,15 @@ _PRESETS["dqn", "Acrobot-v1", "zoo"] = {
     "bootstrap_on_truncation": (True, f"{SB3}: handle_timeout_termination, bootstrapping at the time limit"),
 }
 
+# (algo, env, preset) -> what the preset is for, in one line (tuned presets: their confirmation's numbers)
+_PURPOSE: dict[tuple[str, str, str], str] = {
+    ("reinforce", "CartPole-v0", "study"): f"the study's setup, exactly ({STUDY} §4.1)",
+    ("reinforce", "Acrobot-v1", "study"): f"the study's setup, exactly ({STUDY} §4.2)",
+    ("dqn", "CartPole-v0", "study"): f"the study's setup, exactly ({STUDY} §4.3)",
+    ("dqn", "Acrobot-v1", "study"): f"the study's setup, exactly ({STUDY} §4.4)",
+    ("dqn", "Acrobot-v1", "zoo"): f"{ZOO}, SB3's DQN where it sets nothing, as far as gymlab's DQN expresses them",
+}
+
 _DEFAULT_SOURCES = {
     "learning_starts": f"{TUTORIAL}: learns as soon as the memory holds a batch",
     "target_update_every": f"{TUTORIAL}: soft update every step",
@@ -118,12 +128,12 @@ def experiment_values(algo: str, env_id: str, name: str | None = None) -> dict[s
 
 
 def _tuned(algo: str, env_id: str, search: str, episodes: int, values: dict[str, Any], confirmed: str,
-           chunk: int | None = None, then: tuple[str, dict[str, Any]] | None = None) -> None:
+           purpose: str, chunk: int | None = None, then: tuple[str, dict[str, Any]] | None = None) -> None:
     """Register preset "tuned" for (algo, env_id): the study preset with the `values` that gymlab's own
     search `search` (a spec in docs/tuning/) chose, trained `episodes` episodes (in chunks of `chunk`, the
     search's, where it is not the default: bits depend on the chunks); `then`: (a later search, the values
-    it chose on top); `confirmed` is the 20-run confirmation on fresh keys. docs/tuning.md holds each
-    search's space, rungs, cost and ranking."""
+    it chose on top); `confirmed` is the 20-run confirmation on fresh keys, `purpose` its one line.
+    docs/tuning.md holds each search's space, rungs, cost and ranking."""
     where = f"the search docs/tuning/{search}.yaml (docs/tuning.md); confirmed: {confirmed}"
     later_search, later = then or ("", {})
     study = _PRESETS[algo, env_id, "study"]
@@ -132,6 +142,7 @@ def _tuned(algo: str, env_id: str, search: str, episodes: int, values: dict[str,
     entries |= {k: (v, f"tuned: chosen by the search docs/tuning/{later_search}.yaml (docs/tuning.md) on top of "
                        f"docs/tuning/{search}.yaml's values; confirmed: {confirmed}") for k, v in later.items()}
     _PRESETS[algo, env_id, "tuned"] = entries
+    _PURPOSE[algo, env_id, "tuned"] = purpose
     _EXPERIMENT[algo, env_id, "tuned"] = {"episodes": (episodes, f"tuned: the budget of {where}")} | (
         {} if chunk is None else {"chunk_episodes": (chunk, f"the chunks of {where}: the same bits")})
 
@@ -140,19 +151,24 @@ _tuned("reinforce", "CartPole-v0", "reinforce-CartPole-v0-focused", 800,
        {"lr_policy": 0.00782603, "lr_value": 0.0361864, "gamma": 0.982274, "hidden": (64,)},
        "`gymlab train reinforce CartPole-v0 --preset tuned --runs 20 --seed 2026`: 20/20 runs solve (a "
        "100-episode mean >= 195), in 244 episodes (median; quartiles 221-297; the study preset 620), 16/20 "
-       "also end so (last-100 mean >= 195); converged 196.75 +- 5.04, 95% CI [193.92, 198.45]")
+       "also end so (last-100 mean >= 195); converged 196.75 +- 5.04, 95% CI [193.92, 198.45]",
+       "gymlab's search's values: 20/20 runs solve, in 244 episodes (median) of 800 (the study preset: 620)")
 _tuned("dqn", "Acrobot-v1", "dqn-Acrobot-v1", 300,
        {"lr": 0.00253631, "gamma": 0.990498, "tau": 0.0229535, "eps_decay": 0.993919, "eps_end": 0.00585774,
         "grad_clip_max": 28.7258},
        "`gymlab train dqn Acrobot-v1 --preset tuned --runs 20 --seed 2026`: 20/20 runs solve (a 100-episode "
        "mean <= 100) and end so, in 101.5 episodes (median; quartiles 101-103; the study preset 228); "
-       "converged 85.98 +- 3.23, 95% CI [84.79, 87.64]", chunk=25)
+       "converged 85.98 +- 3.23, 95% CI [84.79, 87.64]",
+       "gymlab's search's values: 20/20 runs solve, in 101.5 episodes (median) of 300 (the study preset: 228)",
+       chunk=25)
 _tuned("reinforce", "Acrobot-v1", "reinforce-Acrobot-v1", 2000,
        {"lr_policy": 0.00752969, "lr_value": 0.0252835, "gamma": 0.995031, "hidden": (64,)},
        "`gymlab train reinforce Acrobot-v1 --preset tuned --runs 20 --seed 2026` (the study experiment's 2000 "
        "episodes): 20/20 runs solve (a 100-episode mean <= 100), 17/20 end so, in 426.5 episodes (median; "
        "quartiles 284.5-511.25; the study preset 1636 and 14/20); converged 92.94 +- 8.14, 95% CI [90.35, 97.85]; "
        "--seed 4040 also 20/20; without the entropy bonus 17/20 (2026) and 13/20 (77)",
+       "gymlab's searches' values, an entropy bonus among them: 20/20 runs solve, in 426.5 episodes (median) "
+       "of 2000 (the study preset: 1636, 14/20)",
        then=("reinforce-Acrobot-v1-entropy", {"entropy_coef": 0.4}))
 _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        {"lr": 0.00117622, "gamma": 0.98673, "tau": 0.0157321, "eps_decay": 0.997763, "eps_end": 0.00210801,
@@ -163,12 +179,14 @@ _tuned("dqn", "CartPole-v0", "dqn-CartPole-v0-focused", 450,
        "was chosen on --seed 9090 (19/20; the Huber loss 14/20) and confirmed on 1111, 3030 (19/20; the Huber "
        "loss 17/20) and 7070 (19/20); the decay over 40000 updates (the search's 60000 gave 15/20 "
        "with --seed 2026, 40000 18/20 with the same keys) was chosen on --seed 2026",
+       "gymlab's searches' values, the squared-error loss among them: 19/20 runs solve, in 189.5 episodes "
+       "(median) of 450 (the study preset: 0/20)",
        then=("dqn-CartPole-v0-loss", {"loss": "mse"}))
 
 
 def _load_plugins() -> None:
-    """Merge the presets of algorithms that keep their own (`gymlab.agents.<algo>.presets`: PRESETS and
-    EXPERIMENT keyed by (env, preset)), so a new algorithm brings its presets in its package."""
+    """Merge the presets of algorithms that keep their own (`gymlab.agents.<algo>.presets`: PRESETS,
+    PURPOSE and EXPERIMENT keyed by (env, preset)), so a new algorithm brings its presets in its package."""
     from gymlab import agents
 
     for algo in agents.ALGORITHMS:
@@ -179,6 +197,8 @@ def _load_plugins() -> None:
             _PRESETS[algo, env_id, name] = entries
         for (env_id, name), entries in getattr(module, "EXPERIMENT", {}).items():
             _EXPERIMENT[algo, env_id, name] = entries
+        for (env_id, name), purpose in module.PURPOSE.items():
+            _PURPOSE[algo, env_id, name] = purpose
 
 
 _load_plugins()
@@ -215,8 +235,13 @@ def get_preset(algo: str, env_id: str, name: str | None = None) -> Any:
     return _config_cls(algo)(**{k: v for k, (v, _) in entries.items()})
 
 
+def preset_names() -> list[tuple[str, str, str, str]]:
+    """(algo, env, preset, purpose) of every preset, sorted; builds no Config."""
+    return [(*key, _PURPOSE[key]) for key in sorted(_PRESETS)]
+
+
 def list_presets() -> list[dict[str, Any]]:
-    """Every preset: {"algo", "env", "preset", "values": {field: value}, "sources": {field: note},
+    """Every preset: {"algo", "env", "preset", "purpose", "values": {field: value}, "sources": {field: note},
     "experiment": {key: value}, "experiment_sources": {key: note}}, with all Config fields (those the preset
     does not set say why their default stands) and the experiment keys it sets (its episode budget)."""
     rows = []
@@ -228,7 +253,8 @@ def list_presets() -> list[dict[str, Any]]:
             for k in values
         }
         experiment = _EXPERIMENT.get((algo, env_id, name), {})
-        rows.append({"algo": algo, "env": env_id, "preset": name, "values": values, "sources": sources,
+        rows.append({"algo": algo, "env": env_id, "preset": name, "purpose": _PURPOSE[algo, env_id, name],
+                     "values": values, "sources": sources,
                      "experiment": {k: v for k, (v, _) in experiment.items()},
                      "experiment_sources": {k: note for k, (_, note) in experiment.items()}})
     return rows

@@ -1,4 +1,5 @@
-"""PPO's named presets, each value with its source (merged into `gymlab presets` by configs/presets.py).
+"""PPO's named presets, each value with its source and each preset with its purpose (merged into
+`gymlab presets` by configs/presets.py).
 
 `cleanrl` is CleanRL's ppo.py as it is (its `Args`: the Config defaults) on every compiled env; `zoo`
 is rl-baselines3-zoo's hyperparams/ppo.yml (run by SB3's PPO) for CartPole-v1 and Acrobot-v1, as far as
@@ -81,6 +82,14 @@ PRESETS: dict[tuple[str, str], dict[str, tuple[Any, str]]] = {
     **{(env, "cleanrl"): _CLEANRL for env in ("CartPole-v0", "CartPole-v1", "Acrobot-v1")},
     ("CartPole-v1", "zoo"): _ZOO_CARTPOLE,
     ("Acrobot-v1", "zoo"): _ZOO_ACROBOT,
+}
+
+# (env, preset) -> what the preset is for, in one line
+PURPOSE: dict[tuple[str, str], str] = {
+    **{(env, "cleanrl"): f"{CLEANRL} as it is, the Config defaults"
+       for env in ("CartPole-v0", "CartPole-v1", "Acrobot-v1")},
+    **{(env, "zoo"): f"{ZOO}, {env}, SB3's PPO where it sets nothing, as far as gymlab's PPO expresses them"
+       for env in ("CartPole-v1", "Acrobot-v1")},
 }
 
 # (env, preset) -> {experiment key: (value, source)}: episodes that cover the zoo's n_timesteps (the lr
