@@ -15,10 +15,10 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "gymlab"
 
-# Bottom to top. `errors` and `_jax_setup` are shared by all; `reference` (PyTorch) stands alone.
+# Bottom to top. `errors`, `_jax_setup` and `record_schema` are shared by all; `reference` (PyTorch) stands alone.
 LAYERS = ["envs", "agents", "store", "stats", "configs", "backends", "experiments", "sweeps", "evaluation",
           "faithfulness", "plots", "report", "workflows", "cli"]
-SHARED = {"errors", "_jax_setup"}
+SHARED = {"errors", "_jax_setup", "record_schema"}
 # The packages each package may import besides the shared modules (and itself).
 ALLOWED = {pkg: set(LAYERS[:i]) for i, pkg in enumerate(LAYERS)}
 ALLOWED["plots"] = {"store", "stats"}
@@ -123,3 +123,9 @@ def test_no_folder_holds_more_than_a_fifth_of_the_lines_or_16_modules():
     assert not too_big, f"{too_big} of {total} lines"
     too_many = {str(f): len(list((SRC / f).glob("*.py"))) for f in folders if len(list((SRC / f).glob("*.py"))) > 16}
     assert not too_many, too_many
+
+
+def test_the_shared_modules_import_only_each_other():
+    bad = sorted(f"{m} imports {i}" for m, found in MODULES.items() if package(m) in SHARED
+                 for i in found if package(i) is not None and package(i) not in SHARED)
+    assert not bad, bad

@@ -1,6 +1,6 @@
 """Statistics of saved results: converged lengths, episodes to solve, and comparisons between experiments.
 
-Pure functions of a records DataFrame (the columns of `gymlab.store.records.COLUMNS`, one row per (run,
+Pure functions of a records DataFrame (the columns of `gymlab.record_schema.COLUMNS`, one row per (run,
 episode)) and an `EnvSpec`. The bootstrap is `stats.bootstrap`'s (re-exported here). Definitions used
 throughout:
 

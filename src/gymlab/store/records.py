@@ -6,9 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-# Column order of records.parquet (docs/architecture.md); `epsilon` only for DQN, unknown extras last.
-COLUMNS = ("run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite", "epsilon")
-REQUIRED = ("run", "episode", "length", "return", "cum_steps", "loss", "value_mean", "finite")
+from gymlab.record_schema import COLUMNS  # records.parquet's column order, the one schema agents/ shares
 
 
 def concat_chunks(chunks: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:

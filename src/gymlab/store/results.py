@@ -7,7 +7,7 @@
     res.env, res.algo, res.name, res.env_spec           # "CartPole-v0", "dqn", "DQN on CartPole-v0", EnvSpec
     params = results.load_params("results/dqn-CartPole-v0", run=0)   # nested dict of numpy arrays
 
-`records` columns: `store.records.COLUMNS` (run, episode (both from 0), length, return, cum_steps, loss,
+`records` columns: `gymlab.record_schema.COLUMNS` (run, episode (both from 0), length, return, cum_steps, loss,
 value_mean, finite, and epsilon for DQN). Every problem with the folder is an ExperimentError with a
 one-line message naming it.
 """
@@ -21,11 +21,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from gymlab.errors import ExperimentError, first_line
+from gymlab.record_schema import REQUIRED
 from gymlab.store import files as _io
 from gymlab.store import trees as _trees
 from gymlab.store.files import load_yaml_config, read_json_object
 from gymlab.store.labels import display_name
-from gymlab.store.records import REQUIRED
 
 if TYPE_CHECKING:
     import pandas as pd

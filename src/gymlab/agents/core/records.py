@@ -1,4 +1,5 @@
-"""Pieces both agents share: the finiteness check and the per-episode records buffer (fields: `fields`)."""
+"""Pieces every algorithm shares: the finiteness check and the per-episode records buffer (its keys and
+dtypes: `gymlab.record_schema.RECORD_DTYPES`)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,8 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from gymlab.record_schema import RECORD_DTYPES
+
 
 def all_finite(tree: Any) -> jax.Array:
     """True when every leaf of `tree` is finite (a scalar bool array)."""
@@ -14,19 +17,9 @@ def all_finite(tree: Any) -> jax.Array:
     return jnp.all(jnp.stack(leaves)) if leaves else jnp.array(True)
 
 
-RECORD_DTYPES = {
-    "length": jnp.int32,
-    "return": jnp.float32,
-    "cum_steps": jnp.int32,
-    "loss": jnp.float32,
-    "value_mean": jnp.float32,
-    "finite": jnp.bool_,
-}
-
-
 def empty_records(n: int, extra: tuple[str, ...] = ()) -> dict[str, jax.Array]:
     """A length-`n` buffer for the per-episode records (`extra` float32 keys, e.g. "epsilon")."""
-    dtypes = RECORD_DTYPES | {k: jnp.float32 for k in extra}
+    dtypes = RECORD_DTYPES | {k: "float32" for k in extra}
     return {k: jnp.zeros((n,), d) for k, d in dtypes.items()}
 
 
