@@ -47,14 +47,17 @@ class Sweep:
 
     @property
     def env(self) -> str:
+        """The environment id the sweep trained on."""
         return str(self.spec["env"])
 
     @property
     def algo(self) -> str:
+        """The algorithm the sweep trained."""
         return str(self.spec["algo"])
 
     @property
     def env_spec(self) -> EnvSpec:
+        """The environment's time limit and solve criterion."""
         return get_spec(self.env)
 
     @property
