@@ -74,7 +74,7 @@ def run_experiment(
     """Train (or resume, continue, or find complete) the experiment `exp_config` in `out_dir`; the folder's path.
 
     Refuses, writing nothing, an `out_dir` that holds another config or is not a results folder, one
-    that another process is writing (one writer per folder: `_lock`), and a config whose estimated
+    that another process is writing (one writer per folder: `store/lock.py`), and a config whose estimated
     memory (`memory.check_fits`) exceeds what the machine has available (unless the backend's units hold
     the carries: Ray with storage); a folder whose config differs
     from `exp_config` only by fewer `episodes` is continued to the new budget (store/continuation.py).
