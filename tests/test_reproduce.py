@@ -117,7 +117,9 @@ def test_the_report_tests_the_study_reasons_and_the_budget(reproduced):
     assert "## The study's step-size searches: its stated reasons tested" in md
     summary = json.loads((reproduced / "summary.json").read_text())
     assert {(b["algo"], b["env"]) for b in summary["budget"]} == {(p.algo, p.env) for p in STUDY_PLAN}
-    assert all(b["curve"]["budget"][-1] == 4 for b in summary["budget"])
+    # 4 episodes a run leave a single budget: each budget figure is left out, with the line saying why
+    why = "its runs have 4 episodes, no more than the 100-episode window (a single budget)"
+    assert all(b["left_out"] == why for b in summary["budget"]) and md.count(f"no budget figure, {why}.") == 4
     reasons = summary["study_reasons"]
     assert [(r["env"], r["value"], r["reference"]) for r in reasons] == [
         (c.env, c.value, c.reference) for c in claims.CLAIMS]
@@ -125,7 +127,7 @@ def test_the_report_tests_the_study_reasons_and_the_budget(reproduced):
         assert r["verdict"] in ("supported", "not supported") and r["verdict"] in md
         assert all(0 <= t["p"] <= 1 for t in r["tests"].values())
     figures = reproduced / "figures"
-    assert all((figures / f"budget_{p.algo}_{p.env}.png").is_file() for p in STUDY_PLAN)
+    assert not list(figures.glob("budget_*"))
     # the tied rates are one axis: one sensitivity figure, no heatmap of a diagonal
     assert [f.name for f in figures.glob("sweep_reinforce-Acrobot-v1-alpha_*.png")] and not list(
         figures.glob("sweep_*heatmap*")) and not list(figures.glob("sweep_*sensitivity_lr_value*"))

@@ -10,6 +10,7 @@ import pytest
 from gymlab.errors import GymlabError
 from gymlab.plots.budget import budget_curve, budget_figure, budget_grid, budget_reached
 from gymlab.report.budget import budget_section
+from gymlab.report.render import Image, Para
 from gymlab.stats import core as stats
 from gymlab.store import results
 
@@ -83,6 +84,26 @@ def test_budget_section_says_where_the_study_number_is_reached(acrobot, tmp_path
         b = item["first_in_ci"]
         assert (f"inside the 95% CI first at B = {b}" if b else "never inside the 95% CI") in text
     assert (tmp_path / "budget_reinforce_Acrobot-v1.png").is_file()
+
+
+def test_a_folder_with_no_budget_curve_is_left_out_with_the_reason(make_folder, constant, tmp_path):
+    short = make_folder(tmp_path / "rf50", "reinforce", "CartPole-v0", records=constant([150, 190], 50))
+    full = make_folder(tmp_path / "rf300", "reinforce", "CartPole-v0", records=constant([150, 190], 300))
+    diverged = make_folder(tmp_path / "dqn", "dqn", "CartPole-v0",
+                           records=constant([150, 190], 300).assign(finite=False))
+    blocks, out = budget_section([short, full, diverged], tmp_path / "figures")
+    lines = [b.text for b in blocks if isinstance(b, Para)]
+    assert ("REINFORCE on CartPole-v0 (rf50): no budget figure, its runs have 50 episodes, no more than the "
+            "100-episode window (a single budget).") in lines
+    assert "DQN on CartPole-v0 (dqn): no budget figure, no run stayed finite." in lines
+    assert [(o["folder"], o.get("left_out", "drawn")[:13]) for o in out] == [
+        (str(short), "its runs have"), (str(full), "drawn"), (str(diverged), "no run stayed")]
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == [
+        "budget_reinforce_CartPole-v0.pdf", "budget_reinforce_CartPole-v0.png"]  # the DQN figure left out
+    assert [b.caption for b in blocks if isinstance(b, Image)] == [
+        "REINFORCE on CartPole-v0: converged length against the episode budget"]
+    with pytest.raises(GymlabError, match="rf50: no budget figure: its runs have 50 episodes"):
+        budget_figure([("rf50", results.load(short)), ("rf300", results.load(full))])
 
 
 def test_iqm_and_its_ci():

@@ -31,6 +31,18 @@ def budget_grid(episodes: int, points: int = BUDGET_POINTS, window: int = stats.
     return np.unique(np.linspace(first, episodes, points).round().astype(int))
 
 
+def budget_gap(exp: Results, window: int = stats.WINDOW) -> str | None:
+    """Why `exp` has no budget curve to draw (no finite run; no run longer than one window, which leaves a
+    single budget), or None."""
+    records, _ = stats.split_finite(exp.records)
+    if records.empty:
+        return "no run stayed finite"
+    episodes = int(records.groupby("run").size().min())
+    if episodes <= window:
+        return f"its runs have {episodes} episodes, no more than the {window}-episode window (a single budget)"
+    return None
+
+
 def budget_curve(exp: Results, budgets: np.ndarray | None = None, window: int = stats.WINDOW) -> pd.DataFrame:
     """Columns budget, mean, ci_low, ci_high, n: converged length at each budget over the finite runs
     (budgets default to `budget_grid` up to the fewest episodes any run has)."""
@@ -60,6 +72,9 @@ def budget_figure(series: Sequence[tuple[str, Results]], study_mean: float | Non
     keys = {(e.algo, e.env) for _, e in series}
     if len(keys) != 1:
         raise GymlabError(f"a budget figure shows one (algo, env), got {sorted(keys)}")
+    for label, e in series:
+        if (gap := budget_gap(e)) is not None:
+            raise GymlabError(f"{label}: no budget figure: {gap}")
     exp = series[0][1]
     spec = exp.env_spec
     curves = [budget_curve(e) for _, e in series] if curves is None else curves

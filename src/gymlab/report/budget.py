@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 
-from gymlab.plots.budget import budget_reached, draw_budget
+from gymlab.plots.budget import budget_gap, budget_reached, draw_budget
 from gymlab.report.render import Block, Heading, Image, Para
 from gymlab.report.study import study_result
 from gymlab.stats import core as stats
@@ -25,14 +25,23 @@ def _reached(name: str, reached: dict, episodes: int) -> str:
 
 def budget_section(dirs: Sequence[str | PathLike], fig_dir: Path) -> tuple[list[Block], list[dict]]:
     """Per (algo, env) among the results folders `dirs`: the budget figure and a sentence per folder on
-    the first budget at which the study's number lies inside gymlab's CI and the mean reaches it."""
+    the first budget at which the study's number lies inside gymlab's CI and the mean reaches it; a folder
+    with no curve to draw (`budget_gap`) is left out with a line saying why."""
     exps = [results.load(d) for d in dirs]
     blocks: list[Block] = [Heading(2, "Budget sensitivity"), Para(
         "Converged length had every run stopped after B episodes (mean of its last "
         f"{stats.WINDOW} episodes up to B), mean over finite runs with a bootstrap 95% CI, against B.")]
     out = []
     for algo, env in dict.fromkeys((e.algo, e.env) for e in exps):
-        group = [e for e in exps if (e.algo, e.env) == (algo, env)]
+        group = []
+        for e in (e for e in exps if (e.algo, e.env) == (algo, env)):
+            if (gap := budget_gap(e)) is None:
+                group.append(e)
+            else:
+                blocks.append(Para(f"{e.name} ({e.path.name}): no budget figure, {gap}."))
+                out.append({"algo": algo, "env": env, "folder": str(e.path), "left_out": gap})
+        if not group:
+            continue
         ref = study_result(algo, env)
         series = [(f"{e.path.name}, {e.records['episode'].nunique()} episodes", e) for e in group]
         stem = fig_dir / f"budget_{algo}_{env}"
