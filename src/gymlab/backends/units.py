@@ -103,6 +103,20 @@ def added_carry_arrays(exp_config: ExperimentConfig) -> set[str]:
     return {f"hp/{name}" for name in added_traced_fields(type(exp_config.agent))}
 
 
+def check_traced(where: str, flat_carries: dict[str, np.ndarray], hp: dict[str, np.ndarray]) -> None:
+    """Refuse (one line) saved carries whose traced values ("hp/<name>", float32 [runs]) are not the runs'
+    `hp`: a resume would go on training with other values than its config says. A value the carries lack
+    (a traced field added since they were saved: `added_carry_arrays`) is not compared."""
+    for name, values in hp.items():
+        saved = flat_carries.get(f"hp/{name}")
+        values = np.asarray(values, np.float32)
+        if saved is not None and (saved.shape != values.shape or saved.tobytes() != values.tobytes()):
+            run = int(np.argmax(saved != values)) if saved.shape == values.shape else 0
+            raise ExperimentError(f"{where} holds {name} = {float(saved.reshape(-1)[run]):g} for run {run}, the "
+                                  f"config {float(values[run]):g}: the config was changed after training began; "
+                                  "put it back, or train into another --out")
+
+
 def with_hp(carries: dict, hp: dict[str, np.ndarray]) -> dict:
     """`carries` with their numeric hyperparameters (`carries["hp"]`) replaced by the per-run `hp`."""
     import jax
@@ -198,6 +212,7 @@ class UnitProgram:
             return _UnitState(carries, [], 0)
         arrays, meta = saved
         flat = trees.prefixed(arrays, "carry/")
+        check_traced(f"the unit file {job.storage.uri}/{job.name}", flat, job.hp)
         restored = trees.restore_like(self._host(carries), flat, f"unit file {job.storage.uri}/{job.name}",
                                       added_carry_arrays(job.exp_config))
         recs = trees.prefixed(arrays, "records/")

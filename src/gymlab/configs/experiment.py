@@ -13,8 +13,8 @@ config.yaml holds `to_dict()`::
 
 (a sweep's compile group adds `cells` and `hp`). `--set` values are YAML (`hidden=[128,128]`,
 `double_q=true`), then every value is coerced to its field's type and checked on the value the program
-will see: floats finite in float32, whole numbers within int32 (the seed within 63 bits); every problem
-is a ValueError or an ExperimentError with a one-line message.
+will see: floats finite in float32 and 0 or normal there, whole numbers within int32 (the seed within 63
+bits); every problem is a ValueError or an ExperimentError with a one-line message.
 """
 
 from __future__ import annotations
@@ -45,6 +45,7 @@ EXPERIMENT_HELP: dict[str, str] = {  # the config reference page's words for eac
 SEED_MAX = 2**63 - 1  # PRNG seeds are 64-bit integers
 INT32_MAX = 2**31 - 1  # counts, sizes and steps are int32 in the compiled program
 FLOAT32_MAX = 3.4028234663852886e38  # the largest finite float32: traced values are float32 in the carry
+FLOAT32_TINY = 1.1754943508222875e-38  # the smallest normal float32: below it a value is a denormal, or 0
 IDENTITY_KEYS = ("algo", "env", "preset")
 
 
@@ -147,12 +148,16 @@ def _hashable(value: Any) -> Any:
 
 def _check_program_values(agent: Any) -> None:
     """Refuse values the compiled program cannot hold: floats that overflow float32 (traced values are
-    float32 in the carry, static ones become float32 constants) and whole numbers beyond int32."""
+    float32 in the carry, static ones become float32 constants), non-zero floats it would hold as a denormal
+    or 0, and whole numbers beyond int32."""
     for f in dataclasses.fields(agent):
         value = getattr(agent, f.name)
         for v in value if isinstance(value, tuple) else (value,):
             if isinstance(v, float) and (not math.isfinite(v) or abs(v) > FLOAT32_MAX):
                 raise ValueError(f"{f.name}={v!r} does not fit in float32 (the compiled program computes in float32)")
+            if isinstance(v, float) and 0 < abs(v) < FLOAT32_TINY:
+                raise ValueError(f"{f.name}={v!r} is too small for float32 (below {FLOAT32_TINY:.3g} the compiled "
+                                 "program would compute with a denormal or 0)")
             if isinstance(v, int) and not isinstance(v, bool) and abs(v) > INT32_MAX:
                 raise ValueError(f"{f.name}={v!r} does not fit in int32 (the compiled program counts in int32)")
 

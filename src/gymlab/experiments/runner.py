@@ -13,6 +13,7 @@ lets the same experiment with a larger `episodes` continue it (store/continuatio
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 import time
 from pathlib import Path
@@ -48,6 +49,7 @@ class _Progress:
     compile_time_s: float = 0.0
     sessions: int = 0
     started_at: str = ""
+    config: dict[str, Any] | None = None  # the experiment's config mapping (compared on resume)
 
 
 def folder_status(out: Path) -> str:
@@ -128,7 +130,7 @@ def _run_locked(exp_config: ExperimentConfig, out, progress, quiet, tb_out, back
         carries = units.with_hp(carries, hp)
     if status == "continue":
         _start_continuation(out, exp_config)
-    carries, state = _load_checkpoint(out, carries, units.added_carry_arrays(exp_config))
+    carries, state = _load_checkpoint(out, exp_config, carries, hp)
     if state.done:  # a folder seeded by a sweep's halving (sweeps/halving.py) has had no session yet
         say(f"{'resuming' if state.sessions else 'continuing'} {out} at episode {state.done} of {episodes}")
     elapsed = _begin_session(out, exp_config, state, (session_start, compile_start))
@@ -189,7 +191,10 @@ def _run_stored(exp_config: ExperimentConfig, out: Path, status: str, trainer: A
     keys = np.asarray(algorithms.run_keys(exp_config.seed, exp_config.runs) if keys is None else keys)
     if status == "continue":
         _start_continuation(out, exp_config)
-    seed, state = _read_checkpoint(out)
+    seed, state = _read_checkpoint(out, exp_config.to_dict())
+    if seed is not None:
+        units.check_traced(f"the checkpoint {out / CHECKPOINT_DIR / CHECKPOINT_FILE}", seed[0],
+                           units.run_hp(exp_config, trainer))
     elapsed = _begin_session(out, exp_config, state, clocks)
     with progress_bar(show, _title(exp_config), exp_config.episodes, state.done) as advance:
         def on_progress(done: int) -> None:
@@ -253,6 +258,7 @@ def prepare_folder(out: Path, new: dict[str, Any]) -> str:
             raise ExperimentError(
                 f"{out} holds a different experiment (differs in {shown}); choose another --out"
             )
+        _check_files(out, status, new)  # before anything in the folder changes
         for stale in out.rglob(f".*{_io.TMP_SUFFIX}"):
             stale.unlink(missing_ok=True)
         if grows and status == "complete":
@@ -262,6 +268,19 @@ def prepare_folder(out: Path, new: dict[str, Any]) -> str:
         return status
     _io.write_yaml(out / "config.yaml", new)
     return "new"
+
+
+def _check_files(out: Path, status: str, new: dict[str, Any]) -> None:
+    """Refuse a folder whose files do not match their checksums (store/checksums.py), or whose checkpoint
+    was saved by another experiment than `new` (config.yaml changed since): what a complete folder's rerun
+    or continuation and a resume read."""
+    if status == "complete":
+        from gymlab.store import results
+
+        results.check_files(out, int(new["runs"]))
+        continuation.check(out)
+    else:
+        _read_checkpoint(out, new)
 
 
 def _check_numerics(out: Path) -> None:
@@ -281,7 +300,8 @@ def _start_continuation(out: Path, exp_config: ExperimentConfig) -> None:
     carries, recs, done, meta = continuation.load(out, exp_config.runs)
     state = _Progress(chunks=[recs], done=done, wall_time_s=float(meta.get("wall_time_s") or 0.0),
                       compile_time_s=float(meta.get("compile_time_s") or 0.0),
-                      sessions=int(meta.get("sessions") or 0), started_at=str(meta.get("started_at", "")))
+                      sessions=int(meta.get("sessions") or 0), started_at=str(meta.get("started_at", "")),
+                      config=exp_config.to_dict())
     _save_checkpoint(out, carries, state, state.wall_time_s, state.compile_time_s)
     continuation.mark_running(out, exp_config.to_dict(), meta, done)
 
@@ -291,7 +311,7 @@ def seed_folder(out: Path, exp_config: ExperimentConfig, flat_carries: dict[str,
     """Make the empty folder `out` a partial one of `exp_config` at episode `done` (a chunk boundary): its
     checkpoint the flattened carries and the [runs, done] records of its first `done` episodes, so that
     `run_experiment` continues from there (a sweep's successive halving: sweeps/halving.py)."""
-    state = _Progress(chunks=[records], done=done, started_at=now())
+    state = _Progress(chunks=[records], done=done, started_at=now(), config=exp_config.to_dict())
     _io.write_yaml(out / "config.yaml", exp_config.to_dict())
     _save_checkpoint(out, flat_carries, state, 0.0, 0.0)
     _write_metadata(out, exp_config, "running", state, 0.0, 0.0)
@@ -315,42 +335,56 @@ def _save_checkpoint(out: Path, carries: Any, state: _Progress, wall: float, com
     arrays.update({f"records/{k}": v for k, v in records_mod.concat_chunks(state.chunks).items()})
     meta = {"episodes_done": str(state.done), "wall_time_s": repr(wall), "compile_time_s": repr(compile_s),
             "sessions": str(state.sessions), "started_at": state.started_at}
+    if state.config is not None:
+        meta["config"] = json.dumps(state.config)
     folder = out / CHECKPOINT_DIR
     folder.mkdir(exist_ok=True)
     _io.write_arrays(folder / CHECKPOINT_FILE, arrays, metadata=meta)
 
 
-def _read_checkpoint(out: Path) -> tuple[tuple[dict, dict, int] | None, _Progress]:
-    """((flattened carries, records, episodes) of the folder's checkpoint, or None; its progress)."""
+def _read_checkpoint(out: Path, config: dict[str, Any]) -> tuple[tuple[dict, dict, int] | None, _Progress]:
+    """((flattened carries, records, episodes) of the folder's checkpoint, or None; its progress, to be
+    continued with the experiment `config`). A checkpoint damaged, or saved with a config that differs
+    from `config` in more than `episodes` (the budget a resume may grow), is a one-line ExperimentError."""
     path = out / CHECKPOINT_DIR / CHECKPOINT_FILE
     if not path.is_file():
-        return None, _Progress(chunks=[])
+        return None, _Progress(chunks=[], config=config)
     try:
-        arrays, meta = _io.read_arrays(path)
+        arrays, meta = _io.read_arrays(path, remedy="remove it to start over (or train into another --out)")
         done = int(meta["episodes_done"])
         state = _Progress(
             chunks=[], done=done, wall_time_s=float(meta["wall_time_s"]),
             compile_time_s=float(meta["compile_time_s"]), sessions=int(meta["sessions"]),
-            started_at=meta.get("started_at", ""),
+            started_at=meta.get("started_at", ""), config=config,
         )
+        saved_config = json.loads(meta["config"]) if "config" in meta else None  # none in an older gymlab's
+    except ExperimentError:
+        raise
     except Exception as e:  # safetensors raises several types for a damaged file
         raise ExperimentError(f"cannot read the checkpoint {path} ({first_line(e)}); remove it to start over") from None
+    differ = [] if saved_config is None else [k for k in config_mod.config_differences(saved_config, config)
+                                              if k != "episodes"]
+    if differ:
+        raise ExperimentError(f"the checkpoint {path} was saved with other {', '.join(differ[:5])} than "
+                              f"{out / 'config.yaml'} holds (changed since); put it back, or train into another --out")
     carry_arrays, recs = _trees.prefixed(arrays, "carry/"), _trees.prefixed(arrays, "records/")
     if recs:
         state.chunks = [recs]
     return (carry_arrays, recs, done), state
 
 
-def _load_checkpoint(out: Path, template: Any, optional: set[str]) -> tuple[Any, _Progress]:
-    """The saved carries (placed like `template`; arrays in `optional` may be absent) and progress, or
-    `template` and a fresh start."""
+def _load_checkpoint(out: Path, exp_config: ExperimentConfig, template: Any, hp: dict[str, np.ndarray]
+                     ) -> tuple[Any, _Progress]:
+    """The saved carries (placed like `template`; traced fields added since may be absent) and progress,
+    or `template` and a fresh start; the saved traced values must be the runs' `hp` (units.check_traced)."""
     import jax
 
-    saved, state = _read_checkpoint(out)
+    saved, state = _read_checkpoint(out, exp_config.to_dict())
     if saved is None:
         return template, state
     path = out / CHECKPOINT_DIR / CHECKPOINT_FILE
-    restored = _trees.restore_like(template, saved[0], f"checkpoint {path}", optional)
+    units.check_traced(f"the checkpoint {path}", saved[0], hp)
+    restored = _trees.restore_like(template, saved[0], f"checkpoint {path}", units.added_carry_arrays(exp_config))
     # placed like the template's device arrays; a backend with host (numpy) carries keeps them on the host
     carries = jax.tree.map(lambda saved, ref: jax.device_put(saved, ref.sharding) if isinstance(ref, jax.Array)
                            else saved, restored, template)

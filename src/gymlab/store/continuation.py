@@ -49,11 +49,7 @@ def load(out: Path, runs: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndar
     if not file.is_file():
         raise ExperimentError(f"{out} was finished without {FILE} (made by an older gymlab), so it cannot be "
                               f"continued; train the larger budget into another --out")
-    try:
-        carries, meta = _io.read_arrays(file)
-        done = int(meta["episodes_done"])
-    except Exception as e:  # safetensors raises several types for a damaged file
-        raise ExperimentError(f"cannot read {file} ({type(e).__name__}); train into another --out") from None
+    carries, done = _read(file)
     frame = results.load_records(out)
     kept = frame[frame["episode"] < done].sort_values(["run", "episode"], kind="stable")
     if len(kept) != runs * done:
@@ -61,6 +57,25 @@ def load(out: Path, runs: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndar
     records = {c: kept[c].to_numpy().reshape(runs, done) for c in kept.columns if c not in ("run", "episode")}
     metadata = _io.read_json_object(out / "metadata.json", "metadata file")
     return carries, records, done, metadata
+
+
+def check(out: Path) -> None:
+    """Refuse (one line) the folder `out`'s continuation state if it is damaged or does not match its
+    checksum; nothing when the folder has none."""
+    if (out / FILE).is_file():
+        _read(out / FILE)
+
+
+def _read(file: Path) -> tuple[dict[str, np.ndarray], int]:
+    """(flattened carries, the episode they are at) of a continuation file, checked."""
+    try:
+        carries, meta = _io.read_arrays(file, remedy="remove it (the folder's results stay, but cannot be "
+                                        "continued) or train into another --out")
+        return carries, int(meta["episodes_done"])
+    except ExperimentError:
+        raise
+    except Exception as e:  # safetensors raises several types for a damaged file
+        raise ExperimentError(f"cannot read {file} ({type(e).__name__}); train into another --out") from None
 
 
 def mark_running(out: Path, new_config: dict[str, Any], metadata: dict[str, Any], done: int) -> None:

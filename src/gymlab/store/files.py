@@ -19,6 +19,7 @@ import numpy as np
 import yaml
 
 from gymlab.errors import ExperimentError
+from gymlab.store import checksums
 
 TMP_SUFFIX = ".tmp"
 
@@ -80,6 +81,7 @@ def write_arrays(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str, 
     from safetensors.numpy import save_file
 
     contiguous = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
+    metadata = checksums.with_digest(contiguous, metadata)
     write_atomic(path, lambda tmp: save_file(contiguous, str(tmp), metadata=metadata))
 
 
@@ -93,12 +95,14 @@ def write_array_parts(path: Path, parts: list[tuple[dict[str, tuple[Any, tuple[i
                       metadata: dict[str, str] | None = None) -> None:
     """Atomically write one safetensors file whose every array is the concatenation, along axis 0, of the
     same-named arrays of `parts`, holding one part in memory at a time. A part is ({name: (dtype,
-    shape)}, load), load() giving its arrays; the file reads back as `write_arrays` of the concatenation."""
+    shape)}, load), load() giving its arrays; the file reads back as `write_arrays` of the concatenation
+    (its checksum summed as the parts are written, then put in the header's placeholder)."""
     names = sorted(parts[0][0])
     if any(sorted(specs) != names for specs, _ in parts):
         raise ValueError("the parts hold different arrays")
     header: dict[str, Any] = {}
     starts: dict[str, list[int]] = {}
+    summer = checksums.Summer()
     offset = 0
     for name in names:
         dtype = np.dtype(parts[0][0][name][0])
@@ -109,14 +113,15 @@ def write_array_parts(path: Path, parts: list[tuple[dict[str, tuple[Any, tuple[i
             starts[name].append(offset + total * row)
             total += shape[0]
         size = total * row
+        summer.declare(name, dtype, (total, *shapes[0][1:]))
         header[name] = {"dtype": _SAFETENSORS_DTYPES[dtype.name], "shape": [total, *shapes[0][1:]],
                         "data_offsets": [offset, offset + size]}
         offset += size
-    if metadata:
-        header["__metadata__"] = metadata
+    header["__metadata__"] = {**(metadata or {}), checksums.KEY: checksums.PLACEHOLDER}
     encoded = json.dumps(header, separators=(",", ":")).encode()
     encoded += b" " * (-len(encoded) % 8)  # the data starts 8-byte aligned, as safetensors writes it
     base = 8 + len(encoded)
+    slot = 8 + encoded.index(f'"{checksums.KEY}":"{checksums.PLACEHOLDER}"'.encode()) + len(checksums.KEY) + 4
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as f:
@@ -125,8 +130,12 @@ def write_array_parts(path: Path, parts: list[tuple[dict[str, tuple[Any, tuple[i
             for i, (specs, load) in enumerate(parts):
                 arrays = load()
                 for name in names:
+                    values = np.ascontiguousarray(arrays[name], dtype=header_dtype(header[name]))
+                    summer.update(name, values)
                     f.seek(base + starts[name][i])
-                    f.write(np.ascontiguousarray(arrays[name], dtype=header_dtype(header[name])).tobytes())
+                    f.write(values.tobytes())
+            f.seek(slot)
+            f.write(summer.hexdigest().encode())
 
     write_atomic(path, write)
 
@@ -136,8 +145,10 @@ def header_dtype(entry: dict[str, Any]) -> np.dtype:
     return np.dtype(next(k for k, v in _SAFETENSORS_DTYPES.items() if v == entry["dtype"]))
 
 
-def read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
-    """The arrays and string metadata of a safetensors file."""
+def read_arrays(path: Path, remedy: str = "remove it") -> tuple[dict[str, np.ndarray], dict[str, str]]:
+    """The arrays and string metadata of a safetensors file, checked against its checksum (store/checksums.py:
+    a mismatch is a one-line ExperimentError that names the file and says `remedy`); safetensors' own
+    errors for a file it cannot parse pass through."""
     from safetensors import safe_open
 
     arrays = {}
@@ -145,7 +156,7 @@ def read_arrays(path: Path) -> tuple[dict[str, np.ndarray], dict[str, str]]:
         meta = f.metadata() or {}
         for name in f.keys():
             arrays[name] = f.get_tensor(name)
-    return arrays, meta
+    return arrays, checksums.verify(path, arrays, meta, remedy)
 
 
 def read_json(path: Path, what: str) -> Any:

@@ -30,17 +30,35 @@ def columns(records: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def write_parquet(path: Path, records: dict[str, np.ndarray]) -> None:
-    """records.parquet, atomically, with pyarrow alone; reads back with `pd.read_parquet` as the
-    DataFrame of `columns`. Arrays are built from their buffers: `pa.array` would import pandas (~0.4 s
-    of a small experiment's start-up) to check what kind of object it was given."""
+    """records.parquet, atomically, with pyarrow alone, its columns' checksum in the schema metadata
+    (store/checksums.py); reads back with `read_table` (or `pd.read_parquet`) as the DataFrame of
+    `columns`. Arrays are built from their buffers: `pa.array` would import pandas (~0.4 s of a small
+    experiment's start-up) to check what kind of object it was given."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    from gymlab.store import checksums
     from gymlab.store import files as _io
 
-    names, arrays = zip(*((name, _arrow_array(pa, v)) for name, v in columns(records).items()))
-    table = pa.Table.from_arrays(list(arrays), names=list(names))
+    flat = columns(records)
+    names, arrays = zip(*((name, _arrow_array(pa, v)) for name, v in flat.items()))
+    table = pa.Table.from_arrays(list(arrays), names=list(names),
+                                 metadata={checksums.KEY: checksums.digest(flat)})
     _io.write_atomic(Path(path), lambda tmp: pq.write_table(table, tmp))
+
+
+def read_table(path: Path, remedy: str):
+    """A records.parquet as a pyarrow Table, its columns checked against the checksum in its schema
+    metadata (a mismatch: one-line ExperimentError naming the file and saying `remedy`); pyarrow's own
+    errors for a file it cannot parse pass through."""
+    import pyarrow.parquet as pq
+
+    from gymlab.store import checksums
+
+    table = pq.read_table(path)
+    meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
+    checksums.verify(path, {name: table.column(name).to_numpy() for name in table.column_names}, meta, remedy)
+    return table
 
 
 def _arrow_array(pa, values: np.ndarray):

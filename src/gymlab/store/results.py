@@ -23,9 +23,13 @@ from typing import TYPE_CHECKING, Any
 from gymlab.errors import ExperimentError, first_line
 from gymlab.record_schema import REQUIRED
 from gymlab.store import files as _io
+from gymlab.store import records as records_mod
 from gymlab.store import trees as _trees
 from gymlab.store.files import load_yaml_config, read_json_object
 from gymlab.store.labels import display_name
+
+# what to do about a folder's file that does not match its checksum
+REMEDY = "its results cannot be trusted: train the experiment again into another --out"
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -122,20 +126,33 @@ def load_json_files(path: str | PathLike) -> tuple[dict, dict, dict]:
 
 
 def load_records(path: str | Path) -> pd.DataFrame:
-    """records.parquet of the folder `path`, checked for the documented columns."""
-    import pandas as pd
-
+    """records.parquet of the folder `path`, checked against its checksum and for the documented columns."""
     file = Path(path) / "records.parquet"
-    try:
-        frame = pd.read_parquet(file)
-    except FileNotFoundError:
-        raise ExperimentError(f"missing {file}") from None
-    except Exception as e:  # pyarrow raises ArrowInvalid, OSError, ... for a damaged file
-        raise ExperimentError(f"cannot read {file}: {first_line(e)}") from None
+    frame = _records_table(file).to_pandas()
     missing = [c for c in REQUIRED if c not in frame.columns]
     if missing:
         raise ExperimentError(f"{file} lacks the columns {', '.join(missing)}")
     return frame
+
+
+def _records_table(file: Path) -> Any:
+    """records_mod.read_table with every problem as one ExperimentError line."""
+    try:
+        return records_mod.read_table(file, REMEDY)
+    except FileNotFoundError:
+        raise ExperimentError(f"missing {file}") from None
+    except ExperimentError:
+        raise
+    except Exception as e:  # pyarrow raises ArrowInvalid, OSError, ... for a damaged file
+        raise ExperimentError(f"cannot read {file}: {first_line(e)}") from None
+
+
+def check_files(path: str | Path, runs: int) -> None:
+    """Read records.parquet and the parameters of `runs` runs of the folder `path`, without pandas: an
+    ExperimentError (one line) for a file that is missing, unreadable or does not match its checksum."""
+    _records_table(Path(path) / "records.parquet")
+    for run in range(runs):
+        load_params_flat(path, run)
 
 
 def params_path(path: str | Path, run: int) -> Path:
@@ -149,7 +166,9 @@ def load_params_flat(path: str | Path, run: int) -> dict[str, Any]:
     if not file.is_file():
         raise ExperimentError(f"no parameters for run {run} ({file} is missing)")
     try:
-        return _io.read_arrays(file)[0]
+        return _io.read_arrays(file, REMEDY)[0]
+    except ExperimentError:
+        raise
     except Exception as e:  # safetensors raises several types for a damaged file
         raise ExperimentError(f"cannot read {file}: {first_line(e)}") from None
 

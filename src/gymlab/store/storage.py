@@ -2,9 +2,10 @@
 
 `Storage(uri)` opens a directory every node of a cluster can reach (a plain path, or `file:///...`) or any
 filesystem URI that `pyarrow.fs` opens (`s3://bucket/prefix`, `gs://bucket/prefix`: the same code, with
-credentials from the environment as pyarrow reads them). Files are safetensors (no pickle). A write is
-atomic: on a local or shared disk a temporary file is fsynced and renamed (store/files.write_atomic); on an
-object store the object appears whole when its upload completes, or not at all.
+credentials from the environment as pyarrow reads them). Files are safetensors (no pickle) holding a content
+checksum that every read checks (store/checksums.py). A write is atomic: on a local or shared disk a
+temporary file is fsynced and renamed (store/files.write_atomic); on an object store the object appears
+whole when its upload completes, or not at all.
 """
 
 from __future__ import annotations
@@ -17,6 +18,9 @@ from typing import Any
 import numpy as np
 
 from gymlab.errors import ExperimentError, first_line
+from gymlab.store import checksums
+
+UNIT_REMEDY = "remove it to start that unit over"
 
 
 class Storage:
@@ -55,7 +59,8 @@ class Storage:
         """Write the arrays (and string metadata) as the file `name`, atomically."""
         from safetensors.numpy import save
 
-        data = save({k: np.ascontiguousarray(v) for k, v in arrays.items()}, metadata=metadata)
+        contiguous = {k: np.ascontiguousarray(v) for k, v in arrays.items()}
+        data = save(contiguous, metadata=checksums.with_digest(contiguous, metadata))
         path = self.path(name)
         parent = path.rpartition("/")[0]
         self.fs.create_dir(parent, recursive=True)
@@ -73,17 +78,17 @@ class Storage:
 
     def read(self, name: str) -> tuple[dict[str, np.ndarray], dict[str, str]] | None:
         """The arrays and metadata of the file `name`, or None when there is none; ExperimentError when
-        it is damaged."""
+        it is damaged (unreadable, or not matching its checksum: store/checksums.py)."""
         from safetensors.numpy import load
 
         data = self._bytes(name)
         if data is None:
             return None
         try:
-            return load(data), _metadata(data)
+            arrays, meta = load(data), _metadata(data)
         except Exception as e:  # safetensors raises several types for a damaged file
-            raise ExperimentError(f"cannot read {self.uri}/{name} ({first_line(e)}); remove it to "
-                                  "start that unit over") from None
+            raise ExperimentError(f"cannot read {self.uri}/{name} ({first_line(e)}); {UNIT_REMEDY}") from None
+        return arrays, checksums.verify(f"{self.uri}/{name}", arrays, meta, UNIT_REMEDY)
 
     def _bytes(self, name: str) -> bytes | None:
         try:

@@ -149,6 +149,8 @@ def resolve_spec(req: SweepRequest) -> dict[str, Any]:
         raise ExperimentError(f"--confirm must be between 0 and the number of cells ({len(combos)}), got {req.confirm}")
     if req.rank_by not in (None, RANK_BY_DEFAULT, "mean"):
         raise ExperimentError(f"--rank-by takes iqm or mean, got {req.rank_by!r}")
+    if req.halving and not _chunk_given(req):
+        base = base.replace(chunk_episodes=halving_chunk(req.halving, req.rungs, base.episodes, base.chunk_episodes))
     halving = halving_plan(req.halving, req.rungs, base.episodes, base.chunk_episodes, len(combos))
     if halving and req.confirm > halving["survivors"][-1]:
         raise ExperimentError(f"--confirm must be at most the {halving['survivors'][-1]} cells that reach the "
@@ -195,6 +197,22 @@ def halving_plan(eta: int, rungs: int | None, episodes: int, chunk: int, cells: 
     for _ in range(rungs - 1):
         survivors.append(math.ceil(survivors[-1] / eta))
     return {"eta": eta, "rungs": rungs, "episodes": budgets, "survivors": survivors}
+
+
+def halving_chunk(eta: int, rungs: int | None, episodes: int, chunk: int) -> int:
+    """The chunk a halving sweep trains with when none is given: `chunk` (the default), or rung 1's budget
+    where that is smaller, so that every rung but the last is a whole number of chunks (halving_plan
+    rounds the later ones down to one)."""
+    rungs = DEFAULT_RUNGS if rungs is None else rungs
+    first = episodes // eta ** (rungs - 1) if eta >= 2 and rungs >= 2 else 0
+    return min(chunk, first) if first >= 1 else chunk
+
+
+def _chunk_given(req: SweepRequest) -> bool:
+    """Whether the sweep's chunk_episodes is the user's: set (--set or the sweep file) or in the config file."""
+    if any(k == "chunk_episodes" for k, _ in req.overrides):
+        return True
+    return req.config_file is not None and "chunk_episodes" in config_mod.load_yaml_config(req.config_file)
 
 
 def _grid_groups(grid: dict[str, list[Any]], hints: dict[str, Any]) -> list[tuple[list[str], list[tuple]]]:

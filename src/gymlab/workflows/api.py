@@ -264,6 +264,7 @@ def sweep(
 
 def _sweep_grid(grid: Mapping[Any, Any] | None) -> dict[str, list[Any]]:
     """`sweep`'s grid as the spec takes it: tied keys joined by commas, values as plain Python values."""
+    _check_mapping("grid", grid, "{'lr': [1e-3, 3e-3]}")
     out: dict[str, list[Any]] = {}
     for key, values in (grid or {}).items():
         name = ",".join(key) if isinstance(key, tuple) else key
@@ -275,8 +276,16 @@ def _sweep_grid(grid: Mapping[Any, Any] | None) -> dict[str, list[Any]]:
     return out
 
 
+def _check_mapping(name: str, value: Any, example: str) -> None:
+    """Refuse (one line) a `sweep` argument that should be a mapping and is not (a list of pairs, say)."""
+    if value is not None and not isinstance(value, Mapping):
+        raise GymlabError(f"{name}: expects a mapping of keys to values, e.g. {name}={example}; "
+                          f"got a {type(value).__name__}")
+
+
 def _sweep_space(space: Mapping[str, Any] | None) -> dict[str, str]:
     """`sweep`'s space as the spec takes it: each distribution as its command-line text."""
+    _check_mapping("space", space, "{'lr': 'log:1e-4:1e-2'}")
     out: dict[str, str] = {}
     for key, dist in (space or {}).items():
         if isinstance(dist, str):
