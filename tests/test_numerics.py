@@ -78,22 +78,27 @@ def test_metadata_records_the_level_and_a_resume_under_another_is_refused(tmp_pa
 
 @pytest.mark.slow
 def test_fingerprint_reproduces_the_published_digits_and_names_a_mismatch(tmp_path):
-    done = gymlab("fingerprint", "--json")
-    assert done.returncode == 0, done.stderr
-    result = json.loads(done.stdout)
+    """One run of `gymlab fingerprint` (its 7 experiments train for a minute) against another machine's
+    file that differs in one experiment: this machine's column is the published digits, the differing
+    experiment is named, exit 1. What `--json` prints for the published file (`compare` of the same
+    digests) is checked without training again."""
     published = fingerprint.published()
-    assert result["reproduces"] is True and result["numerics"] == "portable"
-    assert {r["name"]: r["digest"] for r in result["experiments"]} == published["digests"]
-    assert len(result["experiments"]) == len(fingerprint.EXPERIMENTS)
-    # another machine's file that differs in one experiment: named, and exit 1
     other = dict(published, digests=dict(published["digests"], **{"dqn-Acrobot-v1": "0" * 16}))
     (tmp_path / "other.json").write_text(json.dumps(other))
     differs = gymlab("fingerprint", "--against", str(tmp_path / "other.json"))
-    assert differs.returncode == 1
+    assert differs.returncode == 1, differs.stderr
     lines = differs.stdout.strip().splitlines()
-    assert [line.split()[-1] for line in lines[1:-1]] == ["yes"] * 3 + ["NO"] + ["yes"] * 3
+    rows = [line.split() for line in lines[1:-1]]  # experiment, this machine, the file's, match
+    assert len(rows) == len(fingerprint.EXPERIMENTS)
+    mine = {name: digest for name, digest, _, _ in rows}
+    assert mine == published["digests"]  # a fresh CLI process, portable numerics by default
+    assert [r[-1] for r in rows] == ["yes"] * 3 + ["NO"] + ["yes"] * 3
     assert lines[-1].startswith("this machine does NOT reproduce the published digits")
     assert lines[-1].endswith("for: dqn-Acrobot-v1")
+    result = json.loads(json.dumps(fingerprint.compare(mine, published)))
+    assert result["reproduces"] is True and result["numerics"] == "portable"
+    assert {r["name"]: r["digest"] for r in result["experiments"]} == published["digests"]
+    assert fingerprint.summary_lines(result)[-1].startswith("this machine reproduces the published digits")
 
 
 def test_the_fingerprint_digest_sees_one_changed_parameter(tmp_path):
