@@ -67,3 +67,32 @@ def test_a_comparison_of_algorithms_adds_the_panel_against_env_steps(make_folder
         means = exp.records.groupby("episode")[["cum_steps", "length"]].mean()
         assert list(line.get_xdata()) == list(means["cum_steps"]) and list(line.get_ydata()) == list(means["length"])
     assert len(curves_figure(series[:1]).axes) == 2  # one algorithm: the study's two panels
+
+
+def test_a_figure_that_would_be_empty_is_left_out_with_one_line(make_folder, constant, tmp_path, capsys):
+    from gymlab.cli import main
+
+    good = make_folder(tmp_path / "good", "reinforce", "CartPole-v0", records=constant([150, 190], 30))
+    gone = make_folder(tmp_path / "gone", "dqn", "CartPole-v0", records=constant([150, 190], 30).assign(finite=False))
+    with pytest.raises(SystemExit) as done:
+        main(["plot", str(good), str(gone), "--out", str(tmp_path / "out")])
+    out, err = capsys.readouterr()
+    assert done.value.code == 0 and err == "DQN on CartPole-v0 (gone): no figure, no run stayed finite\n"
+    written = sorted(p.name for p in (tmp_path / "out").iterdir())
+    assert written == sorted(line.rsplit("/", 1)[-1] for line in out.split())
+    assert {p.rsplit(".", 1)[0] for p in written} == {  # the comparison still shows the good one
+        "curves_reinforce_CartPole-v0_good", "compare_CartPole-v0"}
+    assert plot_folders([gone], tmp_path / "none") == [] and not (tmp_path / "none").exists()
+
+
+def test_the_report_says_which_figures_it_left_out(make_folder, constant, tmp_path):
+    from gymlab.report.build import write_report
+
+    good = make_folder(tmp_path / "good", "reinforce", "Acrobot-v1", records=constant([150, 190], 130))
+    gone = make_folder(tmp_path / "gone", "dqn", "CartPole-v0", records=constant([150, 190], 30).assign(finite=False))
+    md, _ = write_report([good, gone], tmp_path / "report", budget=True)
+    lines = md.read_text().splitlines()
+    assert "DQN on CartPole-v0 (gone): no figure, no run stayed finite." in lines
+    assert "DQN on CartPole-v0 (gone): no budget figure, no run stayed finite." in lines
+    assert sorted(p.stem for p in (tmp_path / "report" / "figures").glob("*.png")) == [
+        "budget_reinforce_Acrobot-v1", "curves_reinforce_Acrobot-v1_good"]

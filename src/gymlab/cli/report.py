@@ -27,12 +27,15 @@ BandOpt = Annotated[Band, typer.Option(help="Band: ±1 std over runs, ±1 standa
 def plot(dirs: Dirs, out: Annotated[Path, typer.Option(help="Folder for the figures.")] = Path("figures"),
          band: BandOpt = Band.std, quiet: Quiet = False, json_out: Json = False) -> None:
     """Learning-curve figures (PNG and PDF) of results folders, as the study draws them; prints the files
-    written (--json: {"out", "figures"})."""
+    written and, on stderr, a line for each figure left out as empty (--json: {"out", "figures", "left_out"})."""
     from gymlab.plots.figures import plot_folders
 
-    figures = plot_folders(dirs, out, band.value)
+    left_out: list[str] = []
+    figures = plot_folders(dirs, out, band.value, left_out)
+    for line in left_out if not quiet else ():
+        typer.echo(line, err=True)
     if json_out:
-        emit_json({"out": str(out), "figures": [str(p) for p in figures]})
+        emit_json({"out": str(out), "figures": [str(p) for p in figures], "left_out": left_out})
     elif not quiet:
         for p in figures:
             typer.echo(str(p))

@@ -12,6 +12,7 @@ from pathlib import Path
 from gymlab.plots.common import slug
 from gymlab.plots.curves import draw_curves
 from gymlab.plots.sweep import plot_sweep
+from gymlab.stats import core as stats
 from gymlab.store.files import output_folder
 from gymlab.store.labels import difference_labels, display_name
 from gymlab.store.results import Results, load_all
@@ -65,21 +66,33 @@ def figure_plan(experiments: Sequence[Results]) -> list[tuple[str, str, list[tup
     return plan
 
 
-def plot_experiments(experiments: Sequence[Results], out_dir: str | PathLike,
-                     band: str = "std") -> list[tuple[str, list[Path]]]:
-    """Draw every figure of `figure_plan`; (title, [png, pdf]) for each."""
-    out = Path(out_dir)
-    return [(title, draw_curves(series, out / stem, band, title)) for stem, title, series in figure_plan(experiments)]
+def empty_reason(series: Sequence[tuple[str, Results]]) -> str | None:
+    """Why the curves figure of `series` would be empty (no folder has a finite run), or None."""
+    return "no run stayed finite" if all(stats.split_finite(e.records)[0].empty for _, e in series) else None
 
 
-def plot_folders(dirs: Sequence[str | PathLike], out_dir: str | PathLike, band: str = "std") -> list[Path]:
+def plot_experiments(experiments: Sequence[Results], out_dir: str | PathLike, band: str = "std",
+                     left_out: list[str] | None = None) -> list[tuple[str, list[Path]]]:
+    """Draw every figure of `figure_plan`; (title, [png, pdf]) for each. A figure that would be empty is
+    not drawn: "TITLE: no figure, WHY" is appended to `left_out`."""
+    drawn, left_out = [], [] if left_out is None else left_out
+    for stem, title, series in figure_plan(experiments):
+        if (why := empty_reason(series)) is not None:
+            left_out.append(f"{title}: no figure, {why}")
+        else:
+            drawn.append((title, draw_curves(series, Path(out_dir) / stem, band, title)))
+    return drawn
+
+
+def plot_folders(dirs: Sequence[str | PathLike], out_dir: str | PathLike, band: str = "std",
+                 left_out: list[str] | None = None) -> list[Path]:
     """Figures (PNG and PDF) of the results folders `dirs` into `out_dir`; the paths written. A sweep
     folder (one holding sweep.yaml) gets the sweep figures of `gymlab.plots.sweep`; a file as `out_dir` is
-    refused before anything is read."""
+    refused before anything is read; figures that would be empty are left out, as in `plot_experiments`."""
     out_dir = output_folder(out_dir)
     sweeps = [d for d in dirs if is_sweep(d)]
     plain = [d for d in dirs if not is_sweep(d)]
     experiments = load_all(plain) if plain or not sweeps else []
-    figures = plot_experiments(experiments, out_dir, band) if experiments else []
+    figures = plot_experiments(experiments, out_dir, band, left_out) if experiments else []
     figures += [fig for d in sweeps for fig in plot_sweep(d, out_dir, band)]
     return [p for _, paths in figures for p in paths]

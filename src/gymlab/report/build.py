@@ -254,7 +254,9 @@ def _experiment_blocks(exps: Sequence[Results], ablation_dirs: Sequence[Ablation
     ablation, variants = ablation_section(ablation_dirs, exps, fig_dir, band)
     budgets, reached = budget_section([e.path for e in exps], fig_dir) if budget else ([], [])
     blocks += conclusion + ablation + budgets + faithfulness + [Heading(2, "Figures")]
-    blocks += [Image(title, paths[0]) for title, paths in plot_experiments(exps, fig_dir, band)]
+    left_out: list[str] = []
+    blocks += [Image(title, paths[0]) for title, paths in plot_experiments(exps, fig_dir, band, left_out)]
+    blocks += [Para(f"{line}.") for line in left_out]
     blocks += details_section(exps, command)
     return blocks, {"experiments": [{"folder": str(e.path), "reproduction": is_reproduction(e.config, study_result(
         e.algo, e.env)), **s} for e, s in zip(exps, summaries)],
