@@ -130,6 +130,14 @@ def test_compare_uses_the_direction_of_the_env():
         stats.compare(results(short), results(long, "Acrobot-v1"))
 
 
+def test_compare_with_an_experiment_without_a_finite_run_has_nothing_to_compare():
+    diverged, fine = frame({0: [10] * 3, 1: [12] * 3}, nonfinite={0: 0, 1: 1}), frame({0: [150] * 3})
+    for a, b in ((diverged, fine), (fine, diverged)):
+        c = stats.compare(results(a), results(b))
+        assert c["horizon"] == 0 and c["prob_improvement_converged"] is None
+        assert c["episodes_to_solve"]["p_less"] is None and c["episodes_to_solve"]["prob_fewer"] is None
+
+
 def test_episodes_to_solve_reads_the_specs_metric_column():
     # lengths never meet 150, returns reach 150 from episode 3 on: a return-metric spec solves at 4 (1-based)
     records = pd.DataFrame({"run": 0, "episode": range(6), "length": [10] * 6,

@@ -195,14 +195,16 @@ def compare(a: ResultsLike, b: ResultsLike, window: int = WINDOW) -> dict:
 
     Episodes to solve are compared within the common budget (`horizon`: the fewest episodes any run of
     either experiment has): a run that solves only after it counts as unsolved, so a longer budget
-    cannot make an algorithm look slower or faster than it is."""
+    cannot make an algorithm look slower or faster than it is. An experiment without a finite run
+    has a horizon of 0 and every statistic NaN (JSON null): there is nothing to compare."""
     env_a, env_b = a.config["env"], b.config["env"]
     if env_a != env_b:
         raise ValueError(f"cannot compare experiments on different environments: {env_a} vs {env_b}")
     spec = get_spec(env_a)
     ra, rb = split_finite(a.records)[0], split_finite(b.records)[0]
     ta, tb = run_table(ra, spec, window), run_table(rb, spec, window)
-    horizon = int(min(ra.groupby("run").size().min(), rb.groupby("run").size().min()))
+    sizes = [r.groupby("run").size() for r in (ra, rb)]
+    horizon = int(min(s.min() for s in sizes)) if all(len(s) for s in sizes) else 0  # no finite run: no budget
 
     def censor(ets: pd.Series) -> np.ndarray:
         values = ets.to_numpy(dtype=float)
