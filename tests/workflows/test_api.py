@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import shutil
 import subprocess
 import sys
 
@@ -206,6 +207,27 @@ def test_a_sweep_cell_is_a_results_and_a_rerun_trains_nothing(swept, monkeypatch
     again = gymlab.sweep("reinforce", "CartPole-v0", swept.path, grid={"lr_policy,lr_value": [1e-3, 2e-3]},
                          confirm=2, **SWEEP)
     assert again.ranking == swept.ranking and again.rows.equals(swept.rows)
+
+
+def test_a_sweep_parquet_damaged_inside_is_refused_in_one_line(swept, tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from gymlab.store.sweep_folder import load_sweep
+
+    folder = shutil.copytree(swept.path, tmp_path / "sweep")
+    rows = folder / "sweep.parquet"
+    assert b"content_sha256" in pq.read_schema(rows).metadata
+    by = ["phase", "cell", "run"]  # what the sweep wrote matches its checksum and reads back (sorted)
+    assert load_sweep(folder).rows.equals(swept.rows.sort_values(by, kind="stable").reset_index(drop=True))
+    table = pq.read_table(rows)
+    runs = table.column("run").to_numpy().copy()
+    runs[len(runs) // 2] += 1  # well-formed, its schema metadata (the old checksum) kept
+    table = table.set_column(table.column_names.index("run"), "run", pa.array(runs))
+    pq.write_table(table.replace_schema_metadata(pq.read_schema(rows).metadata), rows)
+    with pytest.raises(gymlab.GymlabError, match=r"sweep\.parquet is damaged") as info:
+        load_sweep(folder)
+    assert "\n" not in str(info.value)
 
 
 @pytest.mark.parametrize("call, args", [

@@ -12,6 +12,7 @@ from gymlab.report.render import Block, Heading, Para, Table
 from gymlab.report.render import number as _f
 from gymlab.stats import claims
 from gymlab.stats import core as stats
+from gymlab.store import results
 from gymlab.store.files import json_safe
 from gymlab.store.labels import display_name
 from gymlab.store.sweep_folder import Sweep, as_number
@@ -31,8 +32,7 @@ def rate_cell(sweep: Sweep, rate: float) -> str | None:
 
 
 def _measures(sweep: Sweep, cell: str) -> pd.DataFrame:
-    records = pd.read_parquet(sweep.cell_dir(cell) / "records.parquet")
-    return claims.run_measures(records, sweep.env_spec)
+    return claims.run_measures(results.load_records(sweep.cell_dir(cell)), sweep.env_spec)
 
 
 def _describe(measure: str, t: dict) -> str:

@@ -3,7 +3,7 @@
 Every safetensors file (params, checkpoints, continuation state, unit files in shared storage) holds
 `content_sha256` in its `__metadata__`, and records.parquet holds it in its schema metadata. It is the
 SHA-256 of one line per array, names sorted: "<name>\\t<numpy dtype>\\t<shape, comma-separated>\\t<SHA-256 of
-the array's C-order bytes>\\n" (for records.parquet, one array per column). Per-array digests let a file
+the array's C-order bytes>\\n" (for a Parquet file, one array per column: `table_arrays`). Per-array digests let a file
 written part by part (files.write_array_parts) be summed as it is written. A file without the entry
 (written by an older gymlab) is read unchecked; one whose entry does not match is refused.
 """
@@ -11,6 +11,7 @@ written part by part (files.write_array_parts) be summed as it is written. A fil
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -65,3 +66,21 @@ def verify(where: str | Path, arrays: Mapping[str, np.ndarray], metadata: Mappin
         raise ExperimentError(f"{where} is damaged: its contents do not match the checksum written with it; "
                               f"{remedy}")
     return {k: v for k, v in metadata.items() if k != KEY}
+
+
+def table_arrays(table: Any) -> dict[str, np.ndarray]:
+    """The arrays a pyarrow Table's checksum covers: a numeric or bool column without nulls as its numpy
+    array (records.parquet's every column), any other column (text, nulls) as the UTF-8 bytes of its
+    values written as JSON."""
+    import pyarrow as pa
+
+    arrays = {}
+    for name in table.column_names:
+        column = table.column(name)
+        kind = column.type
+        if column.null_count == 0 and (pa.types.is_integer(kind) or pa.types.is_floating(kind)
+                                       or pa.types.is_boolean(kind)):
+            arrays[name] = column.to_numpy()
+        else:
+            arrays[name] = np.frombuffer(json.dumps(column.to_pylist()).encode(), np.uint8)
+    return arrays

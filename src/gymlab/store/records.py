@@ -48,17 +48,32 @@ def write_parquet(path: Path, records: dict[str, np.ndarray]) -> None:
 
 
 def read_table(path: Path, remedy: str):
-    """A records.parquet as a pyarrow Table, its columns checked against the checksum in its schema
-    metadata (a mismatch: one-line ExperimentError naming the file and saying `remedy`); pyarrow's own
-    errors for a file it cannot parse pass through."""
+    """A Parquet file gymlab wrote (records.parquet, sweep.parquet) as a pyarrow Table, its columns checked
+    against the checksum in its schema metadata (a mismatch: one-line ExperimentError naming the file and
+    saying `remedy`); pyarrow's own errors for a file it cannot parse pass through."""
     import pyarrow.parquet as pq
 
     from gymlab.store import checksums
 
     table = pq.read_table(path)
     meta = {k.decode(): v.decode() for k, v in (table.schema.metadata or {}).items()}
-    checksums.verify(path, {name: table.column(name).to_numpy() for name in table.column_names}, meta, remedy)
+    checksums.verify(path, checksums.table_arrays(table), meta, remedy)
     return table
+
+
+def write_frame(path: Path, frame) -> None:
+    """A pandas DataFrame as a Parquet file (no index), atomically, with its columns' checksum in the
+    schema metadata as `write_parquet` writes it; reads back with `read_table(path).to_pandas()`."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from gymlab.store import checksums
+    from gymlab.store import files as _io
+
+    table = pa.Table.from_pandas(frame, preserve_index=False)
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                           checksums.KEY: checksums.digest(checksums.table_arrays(table))})
+    _io.write_atomic(Path(path), lambda tmp: pq.write_table(table, tmp))
 
 
 def _arrow_array(pa, values: np.ndarray):

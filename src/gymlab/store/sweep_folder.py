@@ -19,6 +19,7 @@ import yaml
 
 from gymlab.envs.specs import EnvSpec, get_spec
 from gymlab.errors import GymlabError
+from gymlab.store import records
 from gymlab.store.files import load_yaml_config, read_json_object
 
 if TYPE_CHECKING:
@@ -158,13 +159,13 @@ def _read_spec(path: Path) -> dict:
 
 def _read_rows(path: Path, spec: dict) -> pd.DataFrame:
     """sweep.parquet, checked for the documented columns and for cells the spec names."""
-    import pandas as pd  # here, so that the Python API's Sweep (a subclass) imports without pandas
-
     file = path / ROWS_FILE
     try:
-        rows = pd.read_parquet(file)
+        rows = records.read_table(file, "rerun the sweep command to remake it").to_pandas()
     except FileNotFoundError:
         raise _fail(path, f"missing {ROWS_FILE}; rerun the sweep command to resume") from None
+    except GymlabError:  # damaged inside: the checksum's one line
+        raise
     except Exception as exc:  # pyarrow raises ArrowInvalid, OSError, ... for a damaged file
         text = str(exc).strip().splitlines()
         raise _fail(file, f"cannot read: {text[0] if text else type(exc).__name__}") from None

@@ -34,6 +34,7 @@ from gymlab.stats import core as stats
 from gymlab.stats import sweep_scores as sweep_score
 from gymlab.store import files as _io
 from gymlab.store import lock as _lock
+from gymlab.store import records as records_mod
 from gymlab.store import results
 from gymlab.sweeps import groups, halving
 from gymlab.sweeps import spec as spec_mod
@@ -99,7 +100,7 @@ def execute(spec: dict[str, Any], out: str | Path, progress: bool = True, quiet:
             rows = pd.concat([rows, confirm_rows], ignore_index=True)
         if rung_rows is not None:
             rows = pd.concat([rows, rung_rows], ignore_index=True)
-        _io.write_atomic(out / "sweep.parquet", lambda tmp: rows.to_parquet(tmp, index=False))
+        records_mod.write_frame(out / "sweep.parquet", rows)
         _io.write_json(out / "ranking.json", ranking)
     return {"out": out, "spec": spec, "rows": rows, "ranking": ranking, "adopted": adopted}
 
