@@ -148,7 +148,11 @@ def test_the_faithfulness_record_and_its_section(reproduced):
     assert json.loads((reproduced / "summary.json").read_text())["faithfulness"]["optimizers_passed"] is True
 
 
-def test_validations_under_out_are_found_and_a_bad_one_is_refused_before_training(reproduced, tmp_path):
+def test_a_rerun_is_a_no_op_that_keeps_the_results_and_finds_validations_under_out(reproduced, tmp_path):
+    """The same command again changes no result (the records' bytes) and finds a validation put under OUT
+    meanwhile (its row in the report); a bad --validation is refused before anything trains."""
+    records = reproduced / STUDY_PLAN[0].folder / "records.parquet"
+    before = records.read_bytes()
     folder = reproduced / "validation" / "dqn-Acrobot-v1"
     folder.mkdir(parents=True)
     ours = reproduced / "dqn-Acrobot-v1"
@@ -157,6 +161,7 @@ def test_validations_under_out_are_found_and_a_bad_one_is_refused_before_trainin
         result = CliRunner().invoke(app, ["reproduce", "--out", str(reproduced), "--runs", "2", "--ablation-runs",
                                           "1", "--episodes", "4", "--quiet"])
         assert result.exit_code == 0, result.output
+        assert records.read_bytes() == before
         md = (reproduced / "report.md").read_text()
         assert ("| DQN, Acrobot-v1 (study) | dqn-Acrobot-v1 | PyTorch reference | 4 | 2 / 2 |" in md
                 and "| 1.000 | 1.000 | agree |" in md)
@@ -170,15 +175,6 @@ def test_validations_under_out_are_found_and_a_bad_one_is_refused_before_trainin
     lines = [line for line in result.output.splitlines() if line.strip()]
     assert result.exit_code == 2 and len(lines) == 1 and "nowhere" in lines[0], result.output
     assert not fresh.exists() or not any(fresh.iterdir())
-
-
-def test_rerun_is_a_no_op_that_keeps_the_results(reproduced):
-    records = reproduced / STUDY_PLAN[0].folder / "records.parquet"
-    before = records.read_bytes()
-    result = CliRunner().invoke(app, ["reproduce", "--out", str(reproduced), "--runs", "2", "--ablation-runs", "1",
-                                      "--episodes", "4", "--quiet"])
-    assert result.exit_code == 0, result.output
-    assert records.read_bytes() == before
 
 
 def test_a_different_plan_on_the_same_folder_is_refused(reproduced):
@@ -218,7 +214,7 @@ def test_no_searches_leaves_them_out_of_the_report(reproduced):
     sweep_rows = reproduced / "searches" / "reinforce-CartPole-v0-alpha" / "sweep.parquet"
     before = sweep_rows.read_bytes()
     result = CliRunner().invoke(app, ["reproduce", "--out", str(reproduced), "--runs", "2", "--ablation-runs", "1",
-                                      "--episodes", "4", "--no-searches", "--quiet"])
+                                      "--episodes", "4", "--no-searches", "--no-faithfulness", "--quiet"])
     assert result.exit_code == 0, result.output
     md = (reproduced / "report.md").read_text()
     assert "## Sweep:" not in md and "stated reasons tested" not in md and "## Budget sensitivity" in md
