@@ -2,7 +2,12 @@
 
 A page's fenced blocks run in order in one scratch folder: ```python blocks as scripts, each line of a
 ```bash block as a command, ```yaml blocks with a `title="FILE"` written to FILE first. Sizes shrink
-(runs to 2, episodes to a fiftieth, minimum 2; a sweep's chunks to 1 episode so any halving rung fits);
+(runs to 2, episodes to a fiftieth, minimum 2; a sweep's chunks to 1 episode so any halving rung fits;
+a reproduction to 4 episodes, the size of tests/test_reproduce.py's, whose compiled programs it then
+loads from the compile cache), and what another test already runs whole is left out: a reproduction's
+ablations and faithfulness record (tests/test_reproduce.py trains every ablation and measures the
+record), `gymlab faithfulness`'s update parity (tests/reference/ measures every case,
+tests/test_reproduce.py the command's path);
 blocks titled "... not run" (a contract's signatures) are shown as such on the page and skipped;
 lines that cannot run here (installs, a Ray cluster, CI's own commands) are each checked another way,
 and a line matching no rule fails the test, so a new kind of example cannot go unrun unnoticed.
@@ -89,24 +94,22 @@ def shrink_gymlab(line: str) -> str:
         if word in ("--runs", "--reference-runs") and i + 1 < len(words):
             out += [word, "2"]
             i += 2
-        elif word == "--ablation-runs" and i + 1 < len(words):
-            out += [word, str(min(int(words[i + 1]), 1))]
-            i += 2
         elif word == "--episodes" and i + 1 < len(words):
             out += [word, str(_episodes(int(words[i + 1])))]
             i += 2
         else:
             out.append(word)
             i += 1
-    if command in ("train", "sweep", "validate", "reproduce") and "--episodes" not in out:
+    if command in ("train", "sweep", "validate") and "--episodes" not in out:
         out += ["--episodes", "9" if command == "sweep" else "4"]  # 9: any halving of up to 3 rungs of 3
     if command in ("train", "sweep", "validate", "reproduce") and "--runs" not in out:
         out += ["--runs", "2"]
     if command == "sweep":
         out += ["--set", "chunk_episodes=1"]
     if command == "reproduce":
-        out += [*(["--ablation-runs", "0"] if "--ablation-runs" not in out else []), "--no-faithfulness",
-                "--no-searches"]
+        out += ["--episodes", "4", "--ablation-runs", "0", "--no-faithfulness", "--no-searches"]
+    if command == "faithfulness":
+        out += ["--no-parity"]
     return shlex.join(out)
 
 

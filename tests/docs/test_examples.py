@@ -126,6 +126,11 @@ def test_the_shrinking_keeps_the_command_and_its_order():
         "gymlab train dqn Acrobot-v1 --preset tuned --episodes 4 --runs 2")
     assert examples.shrink_python('gymlab.train("dqn", "x", runs=20, episodes=1_000)') == (
         'gymlab.train("dqn", "x", runs=2, episodes=20)')
+    # what tests/test_reproduce.py and tests/reference/ run whole is left out (the page's value still parsed)
+    assert examples.shrink_gymlab("gymlab reproduce --out q --runs 3 --ablation-runs 2 --episodes 60") == (
+        "gymlab reproduce --out q --runs 2 --ablation-runs 2 --episodes 2 --episodes 4 --ablation-runs 0 "
+        "--no-faithfulness --no-searches")
+    assert examples.shrink_gymlab("gymlab faithfulness --out faith") == "gymlab faithfulness --out faith --no-parity"
 
 
 def test_an_unknown_kind_of_command_fails_the_page(tmp_path):
