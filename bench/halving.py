@@ -1,18 +1,18 @@
 """Successive halving against the full search it replaces: wall time, and whether it finds the same winner.
 
     python bench/halving.py [--algo reinforce] [--env CartPole-v0] [--cells 27] [--runs 10] [--episodes 500]
-                            [--chunk 50] [--eta 3] [--rungs 3] [--confirm 3] [--seed 7]
+                            [--chunk 50] [--eta 3] [--rungs 3] [--confirm 3] [--seed 7] [--cold-only]
 
 Two `gymlab sweep` commands as a user runs them (subprocesses), in one run: a random search of CELLS
 cells x RUNS runs to EPISODES episodes, and the same cells (the same seed draws the same values) with
 `--halving ETA --rungs N`; both with `--confirm K`, which re-runs the top K cells on the same fresh keys in
 both. Each runs first with its own empty on-disk compile cache (compiles count), then again into a new
-folder with that cache warm (what the next search of the same shapes costs). Prints each command's
-wall time, its search phase alone (the wall minus its confirm groups' training, from the confirm cells'
-metadata.json), the ratios halving / full (goal: <= 0.4), and the winner check: the same confirmed best
-cell, or a paired P(improvement) of one confirmed best over the other whose 95% CI contains 0.5
-(statistically indistinguishable). REINFORCE by default: a full DQN search of 27 x 10 runs is hours on a
-2-core machine.
+folder with that cache warm (what the next search of the same shapes costs; `--cold-only` leaves that
+pass out). Prints each command's wall time, its search phase alone (the wall minus its confirm groups'
+training, from the confirm cells' metadata.json), the ratios halving / full (goal: <= 0.4), and the
+winner check: the same confirmed best cell, or a paired P(improvement) of one confirmed best over the
+other whose 95% CI contains 0.5 (statistically indistinguishable). REINFORCE by default: a full DQN
+search of 27 x 10 runs is hours on a 2-core machine.
 """
 
 from __future__ import annotations
@@ -101,13 +101,14 @@ def main() -> None:
     parser.add_argument("--rungs", type=int, default=3)
     parser.add_argument("--confirm", type=int, default=3)
     parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--cold-only", action="store_true", help="leave out the warm compile cache pass")
     args = parser.parse_args()
     print(f"{args.algo} {args.env}: {args.cells} cells x {args.runs} runs x {args.episodes} episodes, "
           f"--halving {args.eta} --rungs {args.rungs}, --confirm {args.confirm}", flush=True)
     with tempfile.TemporaryDirectory() as tmp:
         # cold: each arm's own empty compile cache, as a first run; warm: the same command into a new
         # folder with that cache filled (what a second search of the same shapes costs)
-        for cache in ("cold", "warm"):
+        for cache in ("cold",) if args.cold_only else ("cold", "warm"):
             folders = {arm: Path(tmp) / f"{arm}-{cache}" for arm in ("full", "halving")}
             walls = {arm: sweep(args, folders[arm], arm == "halving", Path(tmp) / f"cache-{arm}")
                      for arm in folders}

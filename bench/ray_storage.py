@@ -1,7 +1,7 @@
 """The Ray driver's memory and time with work units that checkpoint themselves (`--storage`), and wall time
 against the local backend on the same cores.
 
-    python bench/ray_storage.py [--small 8] [--large 64] [--runs 5] [--episodes 20] [--chunk 5]
+    python bench/ray_storage.py [--small 8] [--large 64] [--runs 5] [--episodes 20] [--chunk 5] [--warm 1]
 
 Re-executes itself inside a private network namespace holding only loopback (`unshare -n`, as root),
 starts a Ray head there (`ray start --head --num-cpus 2`) and runs each DQN sweep (study preset, one
@@ -10,7 +10,8 @@ reports its peak RSS (VmHWM), and the sweep's CPU and wall time (joining the clu
   * `storage`: --backend ray --storage DIR, 2 units of 1 CPU per compile group;
   * `held`: --backend ray without --storage (the driver holds and checkpoints every carry), for contrast;
   * `local`: the local backend with 2 host devices.
-Each timed sweep follows an untimed one of the same shape (the compile cache warm for both backends).
+Each timed sweep follows WARM untimed ones of the same shape (the compile cache warm for both backends;
+`--warm 0` only checks that the script runs: its numbers then count compiles).
 Prints the LARGE/SMALL peak-RSS ratio of each Ray mode (goal for storage: <= 1.3), the driver's CPU
 seconds per chunk (over the whole sweep, and, with storage, while the units train), and storage's wall
 time over local's for the LARGE sweep (goal: <= 1.15).
@@ -23,6 +24,7 @@ import json
 import os
 import resource
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -70,6 +72,19 @@ def sweep(mode: str, cells: int, args: argparse.Namespace, out: Path) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
+def stop_cluster() -> None:
+    """SIGKILL this bench's Ray head: the processes of its network namespace that name PORT (its workers
+    exit with their raylet). Not `ray stop`, which kills every Ray on the machine, other benches' and tests'."""
+    here = os.readlink("/proc/self/ns/net")
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            line = cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace")
+            if os.readlink(cmdline.parent / "ns" / "net") == here and (f":{PORT}" in line or f"port={PORT}" in line):
+                os.kill(int(cmdline.parent.name), signal.SIGKILL)
+        except (OSError, ValueError):
+            continue
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--small", type=int, default=8)
@@ -77,6 +92,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--chunk", type=int, default=5)
+    parser.add_argument("--warm", type=int, default=1, help="untimed sweeps before each timed one")
     parser.add_argument("--driver", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--mode", help=argparse.SUPPRESS)
     parser.add_argument("--cells", type=int, help=argparse.SUPPRESS)
@@ -95,7 +111,8 @@ def main() -> None:
         found: dict = {}
         for mode in ("storage", "held", "local"):
             for cells in (args.small, args.large):
-                sweep(mode, cells, args, tmp / f"{mode}-{cells}-warm")
+                for i in range(args.warm):
+                    sweep(mode, cells, args, tmp / f"{mode}-{cells}-warm{i}")
                 found[f"{mode}-{cells}"] = sweep(mode, cells, args, tmp / f"{mode}-{cells}")
         chunks = -(-args.episodes // args.chunk)
         report = {
@@ -115,7 +132,7 @@ def main() -> None:
         }
         print(json.dumps(report, indent=2))
     finally:
-        subprocess.run([ray, "stop", "--force"], capture_output=True)
+        stop_cluster()
         shutil.rmtree(tmp, ignore_errors=True)
 
 

@@ -18,7 +18,7 @@ CASES = {  # floor.py, reinforce_steps.py and small_experiment.py run through li
                                           "small_experiment.py: "]),
     "cli_startup": (["cli_startup.py", "--repeat", "1"], ["gymlab presets"]),
     "halving": (["halving.py", "--algo", "reinforce", "--cells", "3", "--runs", "2", "--episodes", "4", "--chunk", "2",
-                 "--eta", "2", "--rungs", "2", "--confirm", "2"],
+                 "--eta", "2", "--rungs", "2", "--confirm", "2", "--cold-only"],
                 ["ratio halving / full: whole command", "env steps of the search phase", "winner: "]),
     "numerics": (["numerics.py", "--pairs", "dqn-ac", "--reps", "1", "--scale", "0.01"], ["dqn-ac ", "x"]),
     "numerics_learning": (["numerics_learning.py", "--runs", "2", "--scale", "0.005", "--only",
@@ -26,7 +26,7 @@ CASES = {  # floor.py, reinforce_steps.py and small_experiment.py run through li
     "ppo_speed": (["ppo_speed.py", "--quick", "--profile"], ["fixed iterations:", "run_episodes(", "gymlab/torch: ",
                                                             "rollout "]),
     "ray_storage": (["ray_storage.py", "--small", "1", "--large", "2", "--runs", "1", "--episodes", "2", "--chunk",
-                     "1"], ["peak_rss_ratio_large_over_small", "wall_ratio_storage_over_local"]),
+                     "1", "--warm", "0"], ["peak_rss_ratio_large_over_small", "wall_ratio_storage_over_local"]),
     "reinforce_prefix": (["reinforce_prefix.py", "--trials", "1", "--longest", "30", "--envs", "CartPole-v0"],
                          # the verdicts are the CPU's (same bits on AVX-512 Xeons, not on an AVX2 EPYC)
                          ["CartPole-v0: K=40: ", ", K=199: "]),
