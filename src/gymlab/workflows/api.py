@@ -4,7 +4,7 @@
     res = gymlab.train("dqn", "CartPole-v0", preset="tuned", runs=5, episodes=300, lr=1e-3, hidden=(128, 128))
     res.summary                  # converged mean length ± std, CI, runs solved, episodes to solve
     res.curves()                 # per episode: mean/std/count over runs of length and return (DataFrame)
-    res.plot()                   # the study's figure, a matplotlib Figure; res.plot(other) overlays
+    res.plot()                   # the study's figure, a matplotlib Figure, saved in res.path/figures/
     res.evaluate(episodes=100)   # greedy evaluation of every run's final parameters
     gymlab.load(res.path)        # the same Results from the folder
     sw = gymlab.sweep("dqn", "CartPole-v0", grid={"lr": [1e-4, 5e-4, 1e-3]}, runs=10, episodes=300, confirm=2)
@@ -56,17 +56,28 @@ class Results(results_mod.Results):
     `summary`, `path`; `curves()`, `evaluate()` and `plot()`."""
 
     def plot(self, *others: results_mod.Results, labels: Sequence[str] | None = None, band: str = "std",
-             title: str = "") -> Figure:
+             title: str = "", out: str | PathLike | None = None) -> Figure:
         """The study's figure (episode vs. cumulative steps; mean episode length with a band: "std",
-        "se" or "ci") of these results and `others` (same environment) overlaid, as a matplotlib Figure."""
-        from gymlab.plots import curves
+        "se" or "ci") of these results and `others` (same environment) overlaid, as a matplotlib Figure
+        (Jupyter shows it), saved as PNG and PDF in `out` (default: this folder's figures/) and named
+        curves_<algo>_<env>_<folder>.png/.pdf, as `gymlab plot` names a folder's figure (with `others`,
+        their algorithms and folders are added: curves_dqn_reinforce_CartPole-v0_<folder>_vs_<other>)."""
+        from gymlab.plots import common, curves, figures
 
         with user_errors():
             experiments = [self, *others]
             names = list(labels) if labels is not None else _labels(experiments)
             if len(names) != len(experiments):
                 raise ValueError(f"labels: {len(names)} given for {len(experiments)} results")
-            return curves.curves_figure(list(zip(names, experiments)), band, title)
+            if any(e.path is None for e in experiments):
+                raise ValueError("results without a folder (path) cannot be plotted: plot gymlab.load(FOLDER)")
+            title = title or (figures.curves_title(self) if not others else "")
+            fig = curves.curves_figure(list(zip(names, experiments)), band, title)
+            folder = Path(out) if out is not None else self.path / "figures"
+            if folder.exists() and not folder.is_dir():
+                raise ValueError(f"{folder}: not a folder (out= names the folder for the figures)")
+            common.save_figure(fig, folder / figures.curves_stem(experiments))
+            return fig
 
     def evaluate(self, episodes: int = 100, seed: int = 0):
         """Greedy evaluation of every run's final parameters over `episodes` episodes: one row per run
