@@ -23,15 +23,17 @@ STORAGE_SCENARIOS = HERE / "storage_scenarios.py"
 # The CLI through interrupted_cli.py, so GYMLAB_TEST_MODE=gated can hold it after two chunks.
 CLI = [sys.executable, str(HERE.parent / "experiments" / "interrupted_cli.py")]
 TWO_DEVICES = "--xla_force_host_platform_device_count=2"
+# A DQN small enough that a few episodes train it (small nets and memory: updates from the 16th step).
+SMALL_DQN = ["batch_size=16", "memory_size=256", "hidden=16,16"]
 # The sweeps of the Ray sweep tests: (algo, grid, --set values). DQN: 3 cells of 2 runs (units of 1 and
 # 2 cells on 2 workers); REINFORCE: 2 cells of 10 runs (one whole vmap group per device each).
-_DQN = ["batch_size=16", "memory_size=256", "hidden=16,16", "runs=2"]
+_DQN = [*SMALL_DQN, "runs=2"]
 SWEEPS = {
     "dqn": ("dqn", {"lr": ["1e-3", "3e-4", "1e-4"]}, [*_DQN, "episodes=4", "chunk_episodes=2"]),
     "reinforce": ("reinforce", {"lr_policy": ["1e-3", "4e-3"]}, ["hidden=16", "runs=10", "episodes=6",
                                                                   "chunk_episodes=2"]),
-    "kill": ("dqn", {"lr": ["1e-3", "3e-4"]}, [*_DQN, "episodes=5", "chunk_episodes=3"]),
-    "interrupt": ("dqn", {"lr": ["1e-3", "3e-4"]}, [*_DQN, "episodes=60", "chunk_episodes=3"]),
+    "kill": ("dqn", {"lr": ["1e-3", "3e-4"]}, [*_DQN, "episodes=4", "chunk_episodes=3"]),
+    "interrupt": ("dqn", {"lr": ["1e-3", "3e-4"]}, [*_DQN, "episodes=9", "chunk_episodes=3"]),
 }
 
 
@@ -65,6 +67,40 @@ def unit_progress(storage: Path) -> dict[str, int]:
         except Exception:  # being replaced, or removed once its folder is complete
             continue
     return found
+
+
+def cell_names(name: str) -> list[str]:
+    """The cell folders of SWEEPS[name] (a grid of one key)."""
+    (key, values), = SWEEPS[name][1].items()
+    return [f"{key}={float(v):.6g}" for v in values]
+
+
+def assert_same_sweep(a: Path, b: Path, name: str) -> None:
+    """Two sweep folders of SWEEPS[name] hold the same bits: every cell, sweep.parquet, ranking.json."""
+    import pandas as pd
+    from exp_helpers import assert_same_results  # tests/experiments: on the tests' path, not the scenarios'
+
+    for cell in cell_names(name):
+        assert_same_results(a / "cells" / cell, b / "cells" / cell)
+    pd.testing.assert_frame_equal(pd.read_parquet(a / "sweep.parquet"), pd.read_parquet(b / "sweep.parquet"))
+    assert (a / "ranking.json").read_text() == (b / "ranking.json").read_text()
+
+
+def assert_same_stored_sweep(a: Path, b: Path) -> None:
+    """Two sweep folders of 4 cells (STORED_SWEEP, HALVING) hold the same bits: every search and confirm
+    cell, sweep.parquet, ranking.json."""
+    import pandas as pd
+    from exp_helpers import assert_same_results
+
+    def cells(out):
+        return sorted(p.name for p in (out / "cells").iterdir())
+
+    assert cells(a) == cells(b) and len(cells(a)) == 4
+    for phase in ("cells", "confirm"):
+        for cell in sorted(p.name for p in (a / phase).iterdir()) if (a / phase).exists() else []:
+            assert_same_results(a / phase / cell, b / phase / cell)
+    pd.testing.assert_frame_equal(pd.read_parquet(a / "sweep.parquet"), pd.read_parquet(b / "sweep.parquet"))
+    assert (a / "ranking.json").read_text() == (b / "ranking.json").read_text()
 
 
 def sweep_args(name: str) -> list[str]:

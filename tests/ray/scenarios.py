@@ -3,13 +3,13 @@
     python scenarios.py same ROOT   local references, the same experiments on Ray (2 workers of 2 CPUs),
                                     ROOT/partial-reinforce (started locally, killed) finished on Ray, and
                                     ROOT/ray1-reinforce on 2 workers of 1 CPU (1 device each)
-    python scenarios.py kill ROOT   DQN on Ray (2 workers of 1 CPU) with its workers killed mid-unit (one
-                                    by ray.kill, one by SIGKILL), then the same experiment not killed
+    python scenarios.py kills ROOT  on one Ray (2 workers of 1 CPU): ROOT/experiment, a DQN experiment
+                                    with its workers killed mid-unit (one by ray.kill, one by SIGKILL),
+                                    then the same experiment not killed; ROOT/sweep, the same for a
+                                    DQN sweep
     python scenarios.py sweep ROOT  local sweeps, the same sweeps on Ray (2 workers of 2 CPUs; one with
                                     successive halving), and ROOT/partial-sweep (started locally,
                                     killed) finished on Ray
-    python scenarios.py sweep-kill ROOT   a DQN sweep on Ray (2 workers of 1 CPU) with both workers
-                                    killed mid-unit, then the same sweep not killed
 
 Prints one JSON line (what the workers were, what was killed); the test compares the folders.
 """
@@ -28,7 +28,7 @@ from gymlab import _jax_setup
 
 _jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout: 2 devices, like the workers
 
-from ray_helpers import HALVING, SWEEPS, episodes_saved  # noqa: E402
+from ray_helpers import HALVING, SMALL_DQN, SWEEPS, episodes_saved  # noqa: E402
 
 from gymlab.backends.local import open_backend  # noqa: E402
 from gymlab.backends.units import make_trainer  # noqa: E402
@@ -43,7 +43,8 @@ def config(algo: str, runs: int, episodes: int, chunk: int, *extra: tuple[str, s
 
 
 # the same experiments as test_ray_backend's TRAIN_RF and TRAIN_DQN
-SAME = {"reinforce": config("reinforce", 20, 6, 2), "dqn": config("dqn", 4, 60, 3)}
+SAME = {"reinforce": config("reinforce", 20, 6, 2),
+        "dqn": config("dqn", 4, 9, 3, *(tuple(s.split("=")) for s in SMALL_DQN))}
 
 
 def workers_info(backend) -> list[dict]:
@@ -69,36 +70,46 @@ def same(root: Path) -> dict:
     return {"workers": workers, "workers_1": workers_1, "units": units, "resumed_from": resumed_from}
 
 
-def killed_mid_unit(root: Path, train, saved_in: Path, done: Path) -> dict:
+def killed_mid_unit(backend, root: Path, train, saved_in: str, done: str, pids: list[int] | None = None) -> dict:
     """`train(out, backend)` into root/killed with both workers killed at once while the second (last,
-    shorter) chunk runs, worker 0 by ray.kill, worker 1 by SIGKILL; then into root/uninterrupted.
-    `saved_in` is the folder whose checkpoint shows the first chunk done, `done` a final file. An empty
-    compile cache (GYMLAB_CACHE_DIR, set by the test) makes that chunk compile for seconds in each
-    worker, so the kills land inside units."""
+    shorter) chunk runs, worker 0 by ray.kill, worker 1 by SIGKILL of its process (`pids[1]`, default
+    the backend's first workers'); then into root/uninterrupted. `saved_in` is the folder (under root)
+    whose checkpoint shows the first chunk done, `done` a final file. An empty compile cache
+    (GYMLAB_CACHE_DIR, set by the test) makes that chunk's program compile for seconds in each worker,
+    so the kills land inside units."""
     seen = {}
-    with open_backend("ray", num_cpus_per_unit=1, num_cpus=2, quiet=True) as backend:
+    saved_in, done = root / saved_in, root / done
 
-        def killer():
-            while episodes_saved(saved_in) < 3:
-                time.sleep(0.005)
-            seen.update(pids=list(backend.pids), saved=episodes_saved(saved_in), complete=done.exists())
-            backend.ray.kill(backend.actors[0], no_restart=False)
-            os.kill(backend.pids[1], signal.SIGKILL)
+    def killer():
+        while episodes_saved(saved_in) < 3:
+            time.sleep(0.005)
+        seen.update(pids=pids or list(backend.pids), saved=episodes_saved(saved_in), complete=done.exists())
+        backend.ray.kill(backend.actors[0], no_restart=False)
+        os.kill(seen["pids"][1], signal.SIGKILL)
 
-        thread = threading.Thread(target=killer, daemon=True)
-        thread.start()
-        train(root / "killed", backend)
-        thread.join(timeout=5)
-        seen["pids_after"] = [w["pid"] for w in workers_info(backend)]
-        train(root / "uninterrupted", backend)
+    thread = threading.Thread(target=killer, daemon=True)
+    thread.start()
+    train(root / "killed", backend)
+    thread.join(timeout=5)
+    seen["pids_after"] = [w["pid"] for w in workers_info(backend)]
+    train(root / "uninterrupted", backend)
     return seen
 
 
-def kill(root: Path) -> dict:
-    cfg = config("dqn", 4, 5, 3)
-    return killed_mid_unit(root, lambda out, backend: run_experiment(cfg, out, progress=False, quiet=True,
-                                                                     backend=backend),
-                           root / "killed", root / "killed" / "records.parquet")
+# the killed experiment (chunks of 3 and 2 episodes); the killed sweep, SWEEPS["kill"], runs the same
+# programs (2 runs per unit) but ends on a chunk of 1: a program its workers compile only then
+KILLED = config("dqn", 4, 5, 3, *(tuple(s.split("=")) for s in SMALL_DQN))
+
+
+def kills(root: Path) -> dict:
+    with open_backend("ray", num_cpus_per_unit=1, num_cpus=2, quiet=True) as backend:
+        experiment = killed_mid_unit(
+            backend, root / "experiment", lambda out, b: run_experiment(KILLED, out, progress=False, quiet=True,
+                                                                        backend=b),
+            "killed", "killed/records.parquet")
+        sweep = killed_mid_unit(backend, root / "sweep", lambda out, b: sweep_of("kill", out, b),
+                                "killed/groups/search-g0", "killed/sweep.parquet", experiment["pids_after"])
+    return {"experiment": experiment, "sweep": sweep}
 
 
 def sweep_of(name: str, out: Path, backend=None) -> dict:
@@ -142,12 +153,7 @@ def sweep(root: Path) -> dict:
         return {"workers": workers_info(backend), "units": units, "resumed_units": calls, "resumed_from": resumed_from}
 
 
-def sweep_kill(root: Path) -> dict:
-    return killed_mid_unit(root, lambda out, backend: sweep_of("kill", out, backend),
-                           root / "killed" / "groups" / "search-g0", root / "killed" / "sweep.parquet")
-
-
 if __name__ == "__main__":
     name, root = sys.argv[1], Path(sys.argv[2])
-    scenarios = {"same": same, "kill": kill, "sweep": sweep, "sweep-kill": sweep_kill}
+    scenarios = {"same": same, "kills": kills, "sweep": sweep}
     print(json.dumps(scenarios[name](root)), flush=True)

@@ -29,14 +29,14 @@ from gymlab import _jax_setup
 
 _jax_setup.configure(host_devices=2)  # the driver's own (local backend) layout: 2 devices, like the workers
 
-from ray_helpers import CLI, HALVING, STORED_SWEEP, env, stored_sweep_args, unit_progress  # noqa: E402
+from ray_helpers import CLI, HALVING, SMALL_DQN, STORED_SWEEP, env, stored_sweep_args, unit_progress  # noqa: E402
 
 from gymlab.backends.local import open_backend  # noqa: E402
 from gymlab.configs.experiment import parse_set, resolve_config  # noqa: E402
 from gymlab.experiments.runner import run_experiment  # noqa: E402
 from gymlab.sweeps.run import run_sweep  # noqa: E402
 
-_SMALL_DQN = [("batch_size", "16"), ("memory_size", "256"), ("hidden", "16,16")]
+_SMALL_DQN = [tuple(s.split("=")) for s in SMALL_DQN]
 
 
 def config(algo: str, runs: int, episodes: int, chunk: int, *extra: tuple[str, str]):
@@ -44,9 +44,9 @@ def config(algo: str, runs: int, episodes: int, chunk: int, *extra: tuple[str, s
     return resolve_config(algo, "CartPole-v0", overrides=overrides)
 
 
-# a short last chunk (7 = 3 + 3 + 1) for DQN; whole vmap groups on each worker for REINFORCE
+# a short last chunk (7 = 3 + 3 + 1) for DQN; whole vmap groups on each worker for REINFORCE. The
+# experiment with a worker killed is SAME's DQN (the same programs, the same local reference).
 SAME = {"dqn": config("dqn", 4, 7, 3, *_SMALL_DQN), "reinforce": config("reinforce", 20, 6, 2, ("hidden", "16"))}
-KILLED = config("dqn", 4, 12, 3, *_SMALL_DQN)
 
 
 def sweep_of(out: Path, backend=None, **extra) -> dict:
@@ -64,7 +64,6 @@ def halving_of(out: Path, backend=None) -> dict:
 def same(root: Path) -> dict:
     for algo, cfg in SAME.items():
         run_experiment(cfg, root / f"local-{algo}", progress=False, quiet=True)
-    run_experiment(KILLED, root / "local-killed", progress=False, quiet=True)
     sweep_of(root / "local-sweep")
     halving_of(root / "local-halving")
     shorter = SAME["dqn"].replace(episodes=3)
@@ -86,8 +85,8 @@ def same(root: Path) -> dict:
 
 
 def killed_mid_unit(backend, out: Path) -> dict:
-    """KILLED into `out` with the worker of the first unit to report 3 episodes SIGKILLed at once (inside
-    its next chunk); which pid was killed."""
+    """SAME's DQN into `out` with the worker of the first unit to report 3 episodes SIGKILLed at once
+    (inside its next chunk); which pid was killed."""
     seen: dict = {}
 
     def killer():
@@ -99,7 +98,7 @@ def killed_mid_unit(backend, out: Path) -> dict:
 
     thread = threading.Thread(target=killer, daemon=True)
     thread.start()
-    run_experiment(KILLED, out, progress=False, quiet=True, backend=backend)
+    run_experiment(SAME["dqn"], out, progress=False, quiet=True, backend=backend)
     thread.join(timeout=5)
     return seen
 
@@ -110,18 +109,20 @@ def ray_cli(*args: str, check: bool = True) -> subprocess.CompletedProcess:
 
 
 def processes() -> dict[int, str]:
-    """{pid: cmdline} of every process on this machine."""
-    found = {}
+    """{pid: cmdline} of every process in this network namespace: this scenario's own, not those of a
+    Ray that another test runs at the same time in a namespace of its own."""
+    found, here = {}, os.readlink("/proc/self/ns/net")
     for cmd in Path("/proc").glob("[0-9]*/cmdline"):
         try:
-            found[int(cmd.parent.name)] = cmd.read_bytes().replace(b"\0", b" ").decode()
+            if os.readlink(cmd.parent / "ns" / "net") == here:
+                found[int(cmd.parent.name)] = cmd.read_bytes().replace(b"\0", b" ").decode()
         except (OSError, ValueError):
             continue
     return found
 
 
 def raylets() -> dict[int, str]:
-    """{pid: cmdline} of every raylet process on this machine."""
+    """{pid: cmdline} of every raylet process of this network namespace."""
     return {pid: line for pid, line in processes().items() if "/raylet " in line or line.startswith("raylet ")}
 
 

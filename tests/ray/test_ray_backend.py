@@ -1,16 +1,17 @@
 """gymlab on a real local Ray (in a loopback-only network namespace): the same bits as the local backend,
-resume across backends, workers killed mid-unit, Ctrl-C on the driver, an unreachable cluster."""
+resume across backends, Ctrl-C on the driver, an unreachable cluster (workers killed mid-unit:
+test_ray_kills.py)."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
-import pandas as pd
 import pytest
 from exp_helpers import assert_same_results
 from ray_helpers import (
     CLI,
+    SMALL_DQN,
     env,
     episodes_saved,
     interrupted_on_ray,
@@ -26,7 +27,9 @@ pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
 
 TRAIN_RF = ["train", "reinforce", "CartPole-v0", "--runs", "20", "--episodes", "6", "--set", "chunk_episodes=2",
             "--quiet"]
-TRAIN_DQN = ["train", "dqn", "CartPole-v0", "--runs", "4", "--episodes", "60", "--set", "chunk_episodes=3", "--quiet"]
+# 3 chunks: the interrupted run is held after two (GYMLAB_TEST_MODE=gated)
+TRAIN_DQN = ["train", "dqn", "CartPole-v0", "--runs", "4", "--episodes", "9",
+             *[a for s in [*SMALL_DQN, "chunk_episodes=3"] for a in ("--set", s)], "--quiet"]
 
 
 @pytest.fixture(scope="module")
@@ -65,23 +68,12 @@ def test_a_run_started_locally_and_killed_finishes_on_ray_bit_identical(same_roo
     assert_same_results(root / "local-reinforce", root / "partial-reinforce")
 
 
-def test_workers_killed_mid_unit_are_retried_and_nothing_is_lost_or_duplicated(tmp_path):
-    """One worker stopped by ray.kill, the other by SIGKILL of its process, both inside a unit."""
-    require_netns()
-    seen = scenario("kill", tmp_path, GYMLAB_CACHE_DIR=str(tmp_path / "empty-compile-cache"))
-    assert seen["saved"] == 3 and not seen["complete"]  # killed while the second (last) chunk was running
-    assert all(a != b for a, b in zip(seen["pids"], seen["pids_after"]))  # both actors were restarted
-    records = pd.read_parquet(tmp_path / "killed" / "records.parquet")
-    assert len(records) == 4 * 5 and not records.duplicated(["run", "episode"]).any()
-    assert_same_results(tmp_path / "uninterrupted", tmp_path / "killed")
-
-
 def test_ctrl_c_on_the_driver_saves_the_finished_chunks_and_leaves_no_ray_process(same_root):
     """Then the folder is finished on the local backend: the same bits as the uninterrupted local run."""
     root, _ = same_root
     out = root / "interrupted-dqn"
     interrupted_on_ray([*TRAIN_DQN, "--out", out], out, 3, out.parent / "never-opened")
-    assert read_json(out / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(out) < 60
+    assert read_json(out / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(out) < 9
     done = subprocess.run([*CLI, *TRAIN_DQN, "--out", out], env=env(), capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert_same_results(root / "local-dqn", out)

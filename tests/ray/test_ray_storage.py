@@ -1,6 +1,6 @@
 """`--backend ray --storage DIR` on a real Ray (in a loopback-only network namespace): work units that
 advance on their own and checkpoint themselves give the local backend's bits, with a worker killed
-mid-unit, a node lost mid-sweep and the driver killed with kill -9; the driver holds no run's state."""
+mid-unit; the driver holds no run's state (a node lost and the driver killed: test_ray_storage_cluster.py)."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ from ray_helpers import (
     CLI,
     STORAGE_SCENARIOS,
     STORED_SWEEP,
+    assert_same_stored_sweep,
     env,
     netns_command,
     require_netns,
@@ -20,33 +21,13 @@ from ray_helpers import (
     shared_report,
 )
 
-pytestmark = pytest.mark.slow  # the module-wide fixtures train for minutes
-
-
-def cells(out):
-    return sorted(p.name for p in (out / "cells").iterdir())
-
-
-def assert_same_sweep(a, b) -> None:
-    """Two sweep folders hold the same bits: every search and confirm cell, sweep.parquet, ranking.json."""
-    assert cells(a) == cells(b) and len(cells(a)) == 4
-    for phase in ("cells", "confirm"):
-        for cell in sorted(p.name for p in (a / phase).iterdir()) if (a / phase).exists() else []:
-            assert_same_results(a / phase / cell, b / phase / cell)
-    pd.testing.assert_frame_equal(pd.read_parquet(a / "sweep.parquet"), pd.read_parquet(b / "sweep.parquet"))
-    assert (a / "ranking.json").read_text() == (b / "ranking.json").read_text()
+pytestmark = pytest.mark.slow  # the module-wide fixture trains for minutes
 
 
 @pytest.fixture(scope="module")
 def same_root(tmp_path_factory):
     return shared_report(tmp_path_factory, "ray-storage-same",
                          lambda root: scenario("same", root, script=STORAGE_SCENARIOS, timeout=900))
-
-
-@pytest.fixture(scope="module")
-def cluster_root(tmp_path_factory):
-    return shared_report(tmp_path_factory, "ray-storage-cluster",
-                         lambda root: scenario("cluster", root, script=STORAGE_SCENARIOS, timeout=1200))
 
 
 @pytest.mark.parametrize("algo", ["dqn", "reinforce"])
@@ -59,12 +40,12 @@ def test_units_that_checkpoint_themselves_equal_the_local_backend(same_root, alg
 
 def test_a_sweep_of_two_compile_groups_side_by_side_equals_the_local_backend(same_root):
     root, _ = same_root
-    assert_same_sweep(root / "local-sweep", root / "ray-sweep")
+    assert_same_stored_sweep(root / "local-sweep", root / "ray-sweep")
 
 
 def test_successive_halving_on_storage_equals_the_local_backend(same_root):
     root, _ = same_root
-    assert_same_sweep(root / "local-halving", root / "ray-halving")
+    assert_same_stored_sweep(root / "local-halving", root / "ray-halving")
     rows = pd.read_parquet(root / "ray-halving" / "sweep.parquet")
     assert sorted(rows.query("phase == 'rungs'")["rung"].unique()) == [0, 1, 2]
 
@@ -84,31 +65,7 @@ def test_a_worker_killed_mid_unit_resumes_that_unit_from_its_file_and_the_others
     # the other unit did not wait for it: it went on past episode 3 before the killed unit came back
     first_back = next(i for i, (name, r) in enumerate(log) if name == unit and r["pid"] != killed["pid"])
     assert any(name != unit and r["done"] > 3 for name, r in log[:first_back])
-    assert_same_results(root / "local-killed", root / "ray-killed")
-
-
-def test_a_backend_without_an_address_starts_its_own_ray_beside_a_started_cluster(cluster_root):
-    assert cluster_root[1]["beside_the_cluster"] == 1  # its own 1 CPU, not the two nodes' 4
-
-
-def test_losing_a_node_moves_its_units_to_the_head_which_resumes_them(cluster_root):
-    root, report = cluster_root
-    assert report["nodes"] == 2 and report["second_raylets"]
-    head, log = report["head_node"], report["node_log"]
-    moved = set(report["lost"]["moved"])
-    assert moved
-    for unit in moved:
-        replies = [r for name, r in log if name == unit]
-        back = [r for r in replies if r["node"] == head]
-        assert back and back[0]["resumed_from"], f"{unit} did not resume from its file on the head"
-    assert_same_sweep(root / "local-sweep", root / "node-lost")
-
-
-def test_a_driver_killed_with_kill_9_finishes_with_the_same_bits_when_started_again(cluster_root):
-    root, report = cluster_root
-    assert report["killed_rc"] == -9 and report["again_rc"] == 0, report["again_err"]
-    assert min(report["at_kill"].values()) >= 2  # killed with every unit it had started holding a chunk
-    assert_same_sweep(root / "local-sweep", root / "driver-killed")
+    assert_same_results(root / "local-dqn", root / "ray-killed")
 
 
 def test_storage_without_ray_and_a_bad_uri_give_one_line_and_exit_2(tmp_path):

@@ -1,6 +1,6 @@
 """`gymlab sweep --backend ray` on a real local Ray (in a loopback-only network namespace): the same bits as
-the local backend, a sweep started locally and killed finished on Ray, workers killed mid-unit,
-Ctrl-C on the driver, an unreachable cluster."""
+the local backend, a sweep started locally and killed finished on Ray, Ctrl-C on the driver, an
+unreachable cluster (workers killed mid-unit: test_ray_kills.py)."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from exp_helpers import assert_same_results
 from ray_helpers import (
     CLI,
     SWEEPS,
+    assert_same_sweep,
     env,
     episodes_saved,
     interrupted_on_ray,
@@ -25,19 +26,6 @@ from ray_helpers import (
 )
 
 pytestmark = pytest.mark.slow  # a module-wide fixture trains for many seconds
-
-
-def cell_names(name: str) -> list[str]:
-    (key, values), = SWEEPS[name][1].items()
-    return [f"{key}={float(v):.6g}" for v in values]
-
-
-def assert_same_sweep(a, b, name: str) -> None:
-    """Two sweep folders of SWEEPS[name] hold the same bits: every cell, sweep.parquet, ranking.json."""
-    for cell in cell_names(name):
-        assert_same_results(a / "cells" / cell, b / "cells" / cell)
-    pd.testing.assert_frame_equal(pd.read_parquet(a / "sweep.parquet"), pd.read_parquet(b / "sweep.parquet"))
-    assert (a / "ranking.json").read_text() == (b / "ranking.json").read_text()
 
 
 @pytest.fixture(scope="module")
@@ -91,25 +79,13 @@ def test_a_sweep_started_locally_and_killed_finishes_on_ray_bit_identical(sweep_
     assert_same_sweep(root / "local-sweep-reinforce", root / "partial-sweep", "reinforce")
 
 
-def test_workers_killed_mid_unit_of_a_sweep_are_retried_and_nothing_is_lost_or_duplicated(tmp_path):
-    """One worker stopped by ray.kill, the other by SIGKILL of its process, both inside a unit."""
-    require_netns()
-    seen = scenario("sweep-kill", tmp_path, GYMLAB_CACHE_DIR=str(tmp_path / "empty-compile-cache"))
-    assert seen["saved"] == 3 and not seen["complete"]  # killed while the second (last) chunk was running
-    assert all(a != b for a, b in zip(seen["pids"], seen["pids_after"]))  # both actors were restarted
-    for cell in cell_names("kill"):
-        records = pd.read_parquet(tmp_path / "killed" / "cells" / cell / "records.parquet")
-        assert len(records) == 2 * 5 and not records.duplicated(["run", "episode"]).any()
-    assert_same_sweep(tmp_path / "uninterrupted", tmp_path / "killed", "kill")
-
-
 def test_ctrl_c_on_a_ray_sweep_saves_the_finished_chunks_and_the_local_backend_finishes_it(tmp_path):
     """`gymlab sweep --backend ray` interrupted, then finished locally: the bits of an uninterrupted local sweep."""
     require_netns()
     out, reference = tmp_path / "interrupted", tmp_path / "reference"
     group = out / "groups" / "search-g0"
     interrupted_on_ray([*sweep_args("interrupt"), "--out", out], group, 3, out.parent / "never-opened")
-    assert read_json(group / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(group) < 60
+    assert read_json(group / "metadata.json")["status"] == "interrupted" and 3 <= episodes_saved(group) < 9
     assert not (out / "cells").exists()
     for folder in (out, reference):
         done = subprocess.run([*CLI, *sweep_args("interrupt"), "--out", folder], env=env(), capture_output=True,
