@@ -1,13 +1,11 @@
 """The same digits on every machine: every compiled algorithm-env pair and the Gymnasium host loop give
-the same records and parameters under 1 to 4 host devices and under every x86 instruction-set cap, and
-those are the digits the release published (src/gymlab/faithfulness/data/fingerprints.json).
+the same records and parameters under 1 and 3 host devices as under the 2 the release's digits were made
+with (src/gymlab/faithfulness/data/fingerprints.json).
 
 Each layout trains `gymlab fingerprint`'s tiny experiments in a child process of its own, with its own
-XLA_FLAGS: the device count (`--xla_force_host_platform_device_count`, which otherwise follows the cores)
-and XLA's instruction-set cap (`--xla_cpu_max_isa`, which otherwise follows the CPU). A cap stands in for
-an older CPU as far as XLA's code generation goes; libraries that pick kernels by the CPU they find
-(YNNPACK, glibc's libm) ignore it, which is why portable numerics do without the first and why the
-host loop's Gymnasium env is a caveat of its own (docs/explanation/determinism.md).
+device count (`--xla_force_host_platform_device_count`, which otherwise follows the cores). The CPU's
+instruction set is not varied: portable numerics cap XLA at SSE4.2, after any cap in XLA_FLAGS (the last
+occurrence wins), so a cap set here would change nothing (docs/explanation/determinism.md).
 """
 
 from __future__ import annotations
@@ -33,9 +31,8 @@ print(json.dumps(fingerprint.digests(names=names)))
 """
 
 
-def digests_under(numerics: str, devices: int, isa: str | None, names: list[str]) -> dict[str, str]:
-    flags = f"--xla_force_host_platform_device_count={devices}" + (f" --xla_cpu_max_isa={isa}" if isa else "")
-    env = {**os.environ, "XLA_FLAGS": flags}
+def digests_under(numerics: str, devices: int, names: list[str]) -> dict[str, str]:
+    env = {**os.environ, "XLA_FLAGS": f"--xla_force_host_platform_device_count={devices}"}
     done = subprocess.run([sys.executable, "-c", CHILD, numerics, ",".join(names)], env=env, capture_output=True,
                           text=True, timeout=900)
     assert done.returncode == 0, done.stderr[-3000:]
@@ -45,18 +42,18 @@ def digests_under(numerics: str, devices: int, isa: str | None, names: list[str]
 ALL = [e[0] for e in fingerprint.EXPERIMENTS]
 
 
-@pytest.mark.parametrize(("devices", "isa"), [(1, "SSE4_2"), (3, "AVX"), (4, "AVX2")])
-def test_portable_numerics_give_the_published_digits_under_any_device_count_and_isa(devices, isa):
+@pytest.mark.parametrize("devices", [1, 3])  # 1: the compile without SPMD partitioning; 3: not the 2 published
+def test_portable_numerics_give_the_published_digits_under_any_device_count(devices):
     published = fingerprint.published()
     assert published["numerics"] == "portable"
-    assert digests_under("portable", devices, isa, ALL) == published["digests"]
+    assert digests_under("portable", devices, ALL) == published["digests"]
 
 
 def test_fast_numerics_do_not_depend_on_the_device_count():
     """Fast numerics follow the CPU, not the core count: a device alone compiles like one of several (the
     pairs that once differed: REINFORCE's and PPO's vmapped updates; DQN's runs, one after another, never did)."""
     names = ["reinforce-CartPole-v0", "ppo-CartPole-v1"]
-    one, two = (digests_under("fast", n, None, names) for n in (1, 2))
+    one, two = (digests_under("fast", n, names) for n in (1, 2))
     assert one == two
     assert one != {k: v for k, v in fingerprint.published()["digests"].items() if k in names}, (
         "fast and portable gave the same digits: the portable flags changed nothing")
