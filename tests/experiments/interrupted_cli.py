@@ -18,6 +18,9 @@ import time
 
 from gymlab import _jax_setup
 
+# A background job of a shell without job control starts with SIGINT ignored, and Python then installs
+# no KeyboardInterrupt handler: the tests send SIGINT as a terminal's Ctrl-C, whatever started pytest.
+signal.signal(signal.SIGINT, signal.default_int_handler)
 _jax_setup.configure()
 
 from gymlab import cli  # noqa: E402
