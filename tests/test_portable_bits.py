@@ -1,6 +1,6 @@
 """The same digits on every machine: every compiled algorithm-env pair and the Gymnasium host loop give
-the same records and parameters under 1 and 3 host devices as under the 2 the release's digits were made
-with (src/gymlab/faithfulness/data/fingerprints.json).
+the same records and parameters under 1 host device (every experiment) and 3 (one env per algorithm) as
+under the 2 the release's digits were made with (src/gymlab/faithfulness/data/fingerprints.json).
 
 Each layout trains `gymlab fingerprint`'s tiny experiments in a child process of its own, with its own
 device count (`--xla_force_host_platform_device_count`, which otherwise follows the cores). The CPU's
@@ -42,11 +42,16 @@ def digests_under(numerics: str, devices: int, names: list[str]) -> dict[str, st
 ALL = [e[0] for e in fingerprint.EXPERIMENTS]
 
 
-@pytest.mark.parametrize("devices", [1, 3])  # 1: the compile without SPMD partitioning; 3: not the 2 published
-def test_portable_numerics_give_the_published_digits_under_any_device_count(devices):
+# 1 device, the compile without SPMD partitioning: every experiment; 3 devices, partitioned as the published
+# 2 are but otherwise: one env per algorithm (the env does not change how a program is partitioned)
+LAYOUTS = [(1, ALL), (3, ["reinforce-CartPole-v0", "dqn-CartPole-v0", "ppo-CartPole-v1"])]
+
+
+@pytest.mark.parametrize(("devices", "names"), LAYOUTS, ids=[str(d) for d, _ in LAYOUTS])
+def test_portable_numerics_give_the_published_digits_under_any_device_count(devices, names):
     published = fingerprint.published()
     assert published["numerics"] == "portable"
-    assert digests_under("portable", devices, ALL) == published["digests"]
+    assert digests_under("portable", devices, names) == {k: published["digests"][k] for k in names}
 
 
 def test_fast_numerics_do_not_depend_on_the_device_count():

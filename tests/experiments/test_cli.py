@@ -88,9 +88,10 @@ def test_presets_lists_values_and_sources(cli):
     assert code == 0 and "lr_policy" in out and "reinforce CartPole-v0" in out
 
 
-def test_presets_is_a_short_table_and_full_sources_on_request(cli):
+def test_presets_is_a_short_table_and_full_sources_on_request(cli, monkeypatch):
     from gymlab.configs.presets import preset_names
 
+    monkeypatch.setenv("COLUMNS", "120")  # the purpose column wraps to the terminal's width
     code, out, _ = cli(["presets"])
     lines = out.splitlines()
     assert code == 0 and lines[1].split() == ["algorithm", "env", "preset", "purpose"]
