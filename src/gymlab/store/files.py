@@ -77,12 +77,12 @@ def dump_yaml(obj: Any) -> str:
 
 
 def write_arrays(path: Path, arrays: dict[str, np.ndarray], metadata: dict[str, str] | None = None) -> None:
-    """Atomically write named numpy arrays (and string metadata) as a safetensors file."""
-    from safetensors.numpy import save_file
-
+    """Atomically write named numpy arrays (and string metadata) as a safetensors file whose bytes depend
+    on its arrays and metadata alone: written by `write_array_parts` (safetensors' own writer orders the
+    metadata's keys by a hash seeded anew in every process, so the same file came out with other bytes)."""
     contiguous = {name: np.ascontiguousarray(a) for name, a in arrays.items()}
-    metadata = checksums.with_digest(contiguous, metadata)
-    write_atomic(path, lambda tmp: save_file(contiguous, str(tmp), metadata=metadata))
+    specs = {name: (a.dtype, a.shape) for name, a in contiguous.items()}
+    write_array_parts(path, [(specs, lambda: contiguous)], metadata)
 
 
 # safetensors' dtype names (its file format: an 8-byte header length, a JSON header, then the data)
@@ -107,14 +107,20 @@ def write_array_parts(path: Path, parts: list[tuple[dict[str, tuple[Any, tuple[i
     for name in names:
         dtype = np.dtype(parts[0][0][name][0])
         shapes = [tuple(specs[name][1]) for specs, _ in parts]
-        row = dtype.itemsize * int(np.prod(shapes[0][1:], dtype=np.int64))
-        starts[name], total = [], 0
-        for shape in shapes:
-            starts[name].append(offset + total * row)
-            total += shape[0]
-        size = total * row
-        summer.declare(name, dtype, (total, *shapes[0][1:]))
-        header[name] = {"dtype": _SAFETENSORS_DTYPES[dtype.name], "shape": [total, *shapes[0][1:]],
+        if not shapes[0]:  # a scalar: nothing to concatenate, so one part only
+            if len(parts) > 1:
+                raise ValueError(f"{name!r} is a scalar in several parts")
+            starts[name], full = [offset], ()
+        else:
+            row = dtype.itemsize * int(np.prod(shapes[0][1:], dtype=np.int64))
+            starts[name], total = [], 0
+            for shape in shapes:
+                starts[name].append(offset + total * row)
+                total += shape[0]
+            full = (total, *shapes[0][1:])
+        size = dtype.itemsize * int(np.prod(full, dtype=np.int64))
+        summer.declare(name, dtype, full)
+        header[name] = {"dtype": _SAFETENSORS_DTYPES[dtype.name], "shape": list(full),
                         "data_offsets": [offset, offset + size]}
         offset += size
     header["__metadata__"] = {**(metadata or {}), checksums.KEY: checksums.PLACEHOLDER}
